@@ -69,6 +69,12 @@ public:
     /// Total emitted power (for light selection), or a comparable estimate for the environment.
     virtual float power() const = 0;
 
+    /// Cheap estimate of the light's contribution at p (render space): luminance of the radiance
+    /// times an estimate of the solid angle the emitter subtends (the fluence from this light,
+    /// the right measure for hair, which scatters over the whole sphere). Exactly 0 where
+    /// prepare(p) would return false, > 0 elsewhere. Used by LightList to choose lights.
+    virtual float importance(const Vec3f& p) const = 0;
+
     /// True when some point of `b` (render space) may receive light from this light. Used to skip
     /// whole grids; conservative (may return true for boxes that receive nothing).
     virtual bool can_reach(const Bounds3f& b) const { (void)b; return true; }

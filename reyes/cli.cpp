@@ -4,13 +4,22 @@
 
 namespace tress::cli {
 
+namespace {
+std::string g_command_line;
+}
+
+const std::string& command_line() { return g_command_line; }
+
 int run(int argc, char** argv) {
+    for (int i = 0; i < argc; ++i) g_command_line += (i ? " " : "") + std::string(argv[i]);
     CLI::App app{"Tress: a REYES micropolygon renderer for hair", "tress"};
     app.set_version_flag("--version", std::string("tress ") + TRESS_VERSION);
     app.require_subcommand(1);
     int exit_code = 0;
     add_render_command(app, &exit_code);
     add_groom_command(app, &exit_code);
+    add_bsdf_command(app, &exit_code);
+    add_compare_command(app, &exit_code);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -10,6 +10,11 @@ namespace tress::cli {
 /// Registers a subcommand; when it runs, it stores its exit code in *exit_code.
 void add_render_command(CLI::App& app, int* exit_code);
 void add_groom_command(CLI::App& app, int* exit_code);
+void add_bsdf_command(CLI::App& app, int* exit_code);
+void add_compare_command(CLI::App& app, int* exit_code);
+
+/// The command line of this run, as one string (for image metadata).
+const std::string& command_line();
 
 /// Parses argv, runs the chosen subcommand, returns the exit code.
 int run(int argc, char** argv);

@@ -14,6 +14,8 @@
 
 namespace tress {
 
+struct OccluderSet;  // shading/occlusion.h
+
 struct DiceContext {
     const Camera* camera = nullptr;
     int max_grid_size = 256;  ///< Option "limits" "gridsize": micropolygons per grid
@@ -45,6 +47,10 @@ public:
 
     /// Dices into a grid of (rate.x + 1) x (rate.y + 1) vertices.
     virtual void dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const = 0;
+
+    /// Adds this primitive's shadow-casting geometry, in render space, to the occluder set
+    /// (implemented in reyes/occluders.cpp). The default adds nothing.
+    virtual void add_occluders(OccluderSet& set) const { (void)set; }
 
 protected:
     /// Id of the i-th child of a split (i < 4).

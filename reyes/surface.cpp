@@ -2,15 +2,139 @@
 
 #include "reyes/util/hash.h"
 
+#include <fmt/format.h>
+
 namespace tress {
 
 namespace {
-constexpr int k_estimate_points = 5;  // per side, for bounds and dice-rate estimates
+constexpr int k_estimate_points = 5;  // per side, for dice-rate estimates
+
+void append_error(std::string* error, const std::string& message) {
+    if (!error) return;
+    if (!error->empty()) *error += "; ";
+    *error += message;
 }
 
-void ParametricSurface::eval_color(float, float, Color3f& Cs, Color3f& Os) const {
-    Cs = constant_Cs;
-    Os = constant_Os;
+bool is_geometry(const std::string& name) {
+    return name == "P" || name == "Pw" || name == "Pz" || name == "N" || name == "Np";
+}
+
+float cubic_bezier_weight(int i, float t) {
+    const float s = 1.0f - t;
+    switch (i) {
+        case 0: return s * s * s;
+        case 1: return 3.0f * t * s * s;
+        case 2: return 3.0f * t * t * s;
+        default: return t * t * t;
+    }
+}
+}  // namespace
+
+SurfaceVariables make_surface_variables(const PrimvarList& primvars, const VariableLayout& layout,
+                                        std::string* error) {
+    SurfaceVariables vars;
+    for (const PrimvarData& pv : primvars) {
+        if (is_geometry(pv.name) || pv.components <= 0) continue;
+        SurfaceVariable var;
+        var.name = pv.name;
+        var.components = pv.components;
+        const int count = static_cast<int>(pv.element_count());
+        std::vector<int> elements;
+        switch (pv.interp) {
+            case Interp::constant:
+                var.mode = SurfaceVariable::Mode::constant;
+                elements = {0};
+                break;
+            case Interp::uniform:
+                var.mode = SurfaceVariable::Mode::constant;
+                elements = {layout.uniform};
+                break;
+            case Interp::varying:
+                var.mode = SurfaceVariable::Mode::bilinear;
+                elements.assign(layout.varying.begin(), layout.varying.end());
+                break;
+            case Interp::facevarying:
+                var.mode = SurfaceVariable::Mode::bilinear;
+                elements.assign(layout.facevarying.begin(), layout.facevarying.end());
+                break;
+            case Interp::vertex:
+                var.mode = layout.vertex.size() == 16 ? SurfaceVariable::Mode::bezier
+                                                      : SurfaceVariable::Mode::bilinear;
+                elements = layout.vertex;
+                if (elements.size() != 4 && elements.size() != 16) elements.clear();
+                break;
+        }
+        bool ok = !elements.empty();
+        for (int e : elements) ok = ok && e >= 0 && e < count;
+        if (!ok) {
+            append_error(error, fmt::format("primitive variable \"{}\" has {} values, too few for "
+                                            "this primitive; ignored",
+                                            pv.name, pv.values.size()));
+            continue;
+        }
+        var.values.reserve(elements.size() * pv.components);
+        for (int e : elements)
+            for (int c = 0; c < pv.components; ++c)
+                var.values.push_back(pv.values[size_t(e) * pv.components + c]);
+        vars.push_back(std::move(var));
+    }
+    return vars;
+}
+
+void bilinear_blend(const float* corners, int n, float u, float v, float* out) {
+    for (int c = 0; c < n; ++c) {
+        const float a = glm::mix(corners[c], corners[n + c], u);
+        const float b = glm::mix(corners[2 * n + c], corners[3 * n + c], u);
+        out[c] = glm::mix(a, b, v);
+    }
+}
+
+void bezier_blend(const float* controls, int n, float u, float v, float* out) {
+    float wu[4], wv[4];
+    for (int i = 0; i < 4; ++i) {
+        wu[i] = cubic_bezier_weight(i, u);
+        wv[i] = cubic_bezier_weight(i, v);
+    }
+    for (int c = 0; c < n; ++c) {
+        float sum = 0.0f;
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 4; ++i) sum += wu[i] * wv[j] * controls[(j * 4 + i) * n + c];
+        out[c] = sum;
+    }
+}
+
+Bounds3f pad_for_rounding(Bounds3f b) {
+    if (!(b.min.x <= b.max.x)) return b;  // empty
+    const float scale = std::max(max_component(glm::abs(b.min)), max_component(glm::abs(b.max)));
+    b.pad(scale * 1e-5f + 1e-30f);
+    return b;
+}
+
+void ParametricSurface::eval_custom_variable(const SurfaceVariable& var, float, float,
+                                             float* out) const {
+    std::fill(out, out + var.components, 0.0f);
+}
+
+void ParametricSurface::eval_variable(const SurfaceVariable& var, float u, float v,
+                                      float* out) const {
+    switch (var.mode) {
+        case SurfaceVariable::Mode::constant:
+            std::copy(var.values.begin(), var.values.begin() + var.components, out);
+            break;
+        case SurfaceVariable::Mode::bilinear:
+            bilinear_blend(var.values.data(), var.components, u, v, out);
+            break;
+        case SurfaceVariable::Mode::bezier:
+            bezier_blend(var.values.data(), var.components, u, v, out);
+            break;
+        case SurfaceVariable::Mode::custom: eval_custom_variable(var, u, v, out); break;
+    }
+}
+
+void ParametricSurface::copy_base_to(ParametricSurface& piece) const {
+    piece.constant_Cs = constant_Cs;
+    piece.constant_Os = constant_Os;
+    piece.m_vars = m_vars;
 }
 
 Bounds3f ParametricSurface::bound() const {
@@ -55,16 +179,16 @@ std::optional<Vec2i> ParametricSurface::dice_rate(const DiceContext& ctx) const 
     if (!raster_lengths(*ctx.camera, len_u, len_v)) return std::nullopt;
     // ShadingRate is an area in pixels: a micropolygon edge is its square root.
     const float edge = std::sqrt(std::max(attributes().shading_rate, 1e-4f));
-    const int nu = std::max(1, static_cast<int>(std::ceil(len_u / edge)));
-    const int nv = std::max(1, static_cast<int>(std::ceil(len_v / edge)));
-    if (static_cast<int64_t>(nu) * nv > ctx.max_grid_size) return std::nullopt;
-    return Vec2i(nu, nv);
+    const float fu = std::ceil(len_u / edge), fv = std::ceil(len_v / edge);
+    // Compare in float first: a huge raster size must split, not overflow an int.
+    if (std::max(fu, 1.0f) * std::max(fv, 1.0f) > float(ctx.max_grid_size)) return std::nullopt;
+    return Vec2i(std::max(1, static_cast<int>(fu)), std::max(1, static_cast<int>(fv)));
 }
 
 void ParametricSurface::split(const DiceContext& ctx,
                               std::vector<std::unique_ptr<Primitive>>& out) const {
     float len_u = 1.0f, len_v = 1.0f;
-    if (!raster_lengths(*ctx.camera, len_u, len_v)) {
+    if (!ctx.camera || !raster_lengths(*ctx.camera, len_u, len_v)) {
         // Straddles the eye plane: alternate by parametric size.
         len_u = m_range.max.x - m_range.min.x;
         len_v = m_range.max.y - m_range.min.y;
@@ -83,12 +207,14 @@ void ParametricSurface::split(const DiceContext& ctx,
 }
 
 void ParametricSurface::dice(const DiceContext&, Vec2i rate, Grid& grid) const {
-    const int nu = rate.x + 1, nv = rate.y + 1;
+    const int nu = std::max(rate.x, 1) + 1, nv = std::max(rate.y, 1) + 1;
     grid.allocate(nu, nv, GridKind::surface);
     grid.attributes = &attributes();
     grid.primitive_id = id();
     grid.grid_id = id();
+    grid.primvars.clear();
     const bool flip = attributes().reverse_orientation;
+    const Vec2f extent = m_range.diagonal();
     for (int j = 0; j < nv; ++j) {
         const float v = glm::mix(m_range.min.y, m_range.max.y, j / float(nv - 1));
         for (int i = 0; i < nu; ++i) {
@@ -97,16 +223,28 @@ void ParametricSurface::dice(const DiceContext&, Vec2i rate, Grid& grid) const {
             const SurfacePoint sp = eval(u, v);
             grid.P[k] = sp.P;
             Vec3f n = glm::cross(sp.dPdu, sp.dPdv);
-            const float len = glm::length(n);
+            float len = glm::length(n);
+            const float scale = glm::dot(sp.dPdu, sp.dPdu) + glm::dot(sp.dPdv, sp.dPdv);
+            if (!(len > 1e-6f * scale) || !std::isfinite(len)) {
+                // Collapsed derivative (sphere pole, triangle apex): the normal is the limit from
+                // inside the domain, so take it a little towards the centre.
+                const Vec2f c = m_range.centre();
+                const float un = u + (c.x - u) * 1e-3f + (c.x >= u ? 1e-6f : -1e-6f) * extent.x;
+                const float vn = v + (c.y - v) * 1e-3f + (c.y >= v ? 1e-6f : -1e-6f) * extent.y;
+                const SurfacePoint sq = eval(un, vn);
+                n = glm::cross(sq.dPdu, sq.dPdv);
+                len = glm::length(n);
+            }
             grid.N[k] = len > 0.0f && std::isfinite(len) ? n / len : Vec3f(0.0f);
             if (flip) grid.N[k] = -grid.N[k];
             grid.u[k] = u;
             grid.v[k] = v;
-            eval_color(u, v, grid.Cs[k], grid.Os[k]);
+            grid.Cs[k] = constant_Cs;
+            grid.Os[k] = constant_Os;
             grid.id[k] = hash_combine({id(), static_cast<uint64_t>(k)});
         }
     }
-    // Degenerate derivatives (sphere poles, collapsed patch edges): borrow a neighbour's normal.
+    // Still degenerate (a fully collapsed edge): borrow a neighbour's normal.
     for (int j = 0; j < nv; ++j)
         for (int i = 0; i < nu; ++i) {
             const int k = grid.index(i, j);
@@ -115,6 +253,27 @@ void ParametricSurface::dice(const DiceContext&, Vec2i rate, Grid& grid) const {
             const int km = grid.index(i == 0 ? std::min(1, nu - 1) : i - 1, j);
             grid.N[k] = grid.N[kn] != Vec3f(0.0f) ? grid.N[kn] : grid.N[km];
         }
+    if (!m_vars) return;
+    std::vector<float> tmp;
+    for (const SurfaceVariable& var : *m_vars) {
+        Color3f* colour = nullptr;
+        if (var.components == 3 && var.name == "Cs") colour = grid.Cs.data();
+        if (var.components == 3 && var.name == "Os") colour = grid.Os.data();
+        GridPrimvar* gp = nullptr;
+        if (!colour) {
+            grid.primvars.push_back({var.name, var.components, {}});
+            gp = &grid.primvars.back();
+            gp->values.resize(size_t(nu) * nv * var.components);
+        }
+        tmp.resize(var.components);
+        for (int k = 0; k < nu * nv; ++k) {
+            eval_variable(var, grid.u[k], grid.v[k], tmp.data());
+            if (colour)
+                colour[k] = Color3f(tmp[0], tmp[1], tmp[2]);
+            else
+                std::copy(tmp.begin(), tmp.end(), gp->values.begin() + size_t(k) * var.components);
+        }
+    }
 }
 
 }  // namespace tress

@@ -32,8 +32,8 @@ cmake --build "$build" --parallel "$(nproc)"
 case "$mode" in
   render)
     mkdir -p "$root/out"
-    "$build/reyes/tress" render "$root/scenes/default.rib" -o "$root/out/default.exr" --stats
-    "$build/reyes/tress" render "$root/scenes/default.rib" -o "$root/out/default.png"
+    "$build/reyes/tress" render "$root/scenes/default.rib" \
+      -o "$root/out/default.exr" -o "$root/out/default.png" --stats
     echo "tress: rendered $root/out/default.exr and $root/out/default.png"
     ;;
   test)

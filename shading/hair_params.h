@@ -29,7 +29,14 @@ struct HairArtistParams {
     std::optional<float> beta_tt_deg, beta_trt_deg;    ///< default betaR/2, 2 betaR
 };
 
-/// Radians, every derived value resolved, widths clamped away from zero.
+/// Resolution floors and ceilings (see resolve()): widths in radians, intensities unitless.
+inline constexpr float k_hair_min_width = 1e-4f;      ///< beta and gamma floor (0.0057 deg)
+inline constexpr float k_hair_max_width = 3.14159265f; ///< beta and gamma ceiling (180 deg)
+inline constexpr float k_hair_max_intensity = 1e6f;   ///< ceiling of colour components and glint
+
+/// Radians, every derived value resolved, widths clamped to [k_hair_min_width, k_hair_max_width],
+/// shifts to [-pi/2, pi/2], phi_g to [0, pi/2], colours and glint to [0, k_hair_max_intensity]
+/// (a NaN becomes the floor), so the model never sees a value that can produce NaN or Inf.
 struct HairParams {
     Color3f color_r, color_tt, color_trt;
     float glint;
@@ -38,6 +45,7 @@ struct HairParams {
     float gamma_tt, gamma_g, phi_g;
 };
 
+/// Converts degrees to radians, derives the TT/TRT shifts and widths that were not set, clamps.
 HairParams resolve(const HairArtistParams& artist);
 
 /// Sets one parameter by its RIB name (colorR, colorTT, colorTRT, glint, alphaR, betaR, gammaTT,

@@ -7,6 +7,8 @@ namespace tress {
 
 template <typename V>
 struct Bounds {
+    static constexpr int k_dims = static_cast<int>(V::length());
+
     V min{k_infinity};
     V max{-k_infinity};
 
@@ -15,7 +17,7 @@ struct Bounds {
     explicit Bounds(const V& p) : min(p), max(p) {}
 
     bool empty() const {
-        for (int i = 0; i < V::length(); ++i)
+        for (int i = 0; i < k_dims; ++i)
             if (min[i] > max[i]) return true;
         return false;
     }
@@ -34,12 +36,12 @@ struct Bounds {
     V diagonal() const { return max - min; }
     V centre() const { return 0.5f * (min + max); }
     bool overlaps(const Bounds& b) const {
-        for (int i = 0; i < V::length(); ++i)
+        for (int i = 0; i < k_dims; ++i)
             if (max[i] < b.min[i] || min[i] > b.max[i]) return false;
         return true;
     }
     bool contains(const V& p) const {
-        for (int i = 0; i < V::length(); ++i)
+        for (int i = 0; i < k_dims; ++i)
             if (p[i] < min[i] || p[i] > max[i]) return false;
         return true;
     }

@@ -1,0 +1,81 @@
+// The environment light (PxrDomeLight, LightSource "envlight"): radiance from a lat-long HDR map
+// at infinity, or a constant colour. Importance sampling picks a texel with probability
+// proportional to luminance x texel solid angle from a piecewise-constant 2-D table
+// (reyes/util/distribution.h), then a direction uniformly in solid angle inside the texel, so
+// the density is piecewise constant per unit solid angle and exactly proportional to the
+// nearest-texel luminance that radiance() returns: pdf = P(texel) / solid_angle(texel). A second
+// table implements MIS compensation (Karlik, Sik, Vevoda, Skrivan, Krivanek 2019, "MIS
+// Compensation: Optimizing Sampling Techniques in Multiple Importance Sampling", eq. 12 with
+// the mean as offset): weights max(L - mean, 0); when the map is nearly constant (the excess
+// over the mean is under 1% of the integral) it falls back to the full table. Axis convention:
+// lights/latlong.h. Thread-safety: immutable after construction.
+#pragma once
+
+#include "lights/latlong.h"
+#include "lights/light.h"
+#include "reyes/util/distribution.h"
+
+#include <string>
+#include <vector>
+
+namespace tress {
+
+class EnvironmentLight final : public Light {
+public:
+    /// A map (rgb already scaled by intensity, exposure and colour; sanitised) or, when `map`
+    /// is empty, the constant radiance `constant`. `light_from_render` must be a rotation
+    /// (or a reflection): directions only.
+    EnvironmentLight(const Mat3f& light_from_render, RgbImage map, const Color3f& constant,
+                     bool camera_visible);
+
+    LightKind kind() const override { return LightKind::environment; }
+    bool prepare(const Vec3f& p, LightPoint& lp) const override;
+    bool sample(const LightPoint& lp, Vec2f u, LightTable table, LightSample& out) const override;
+    float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
+    bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
+              LightHit& out) const override;
+    /// The fluence: integral of luminance over the sphere (W m^-2 scale, not a power).
+    float power() const override { return m_fluence; }
+    float importance(const Vec3f& p) const override;
+    bool can_reach(const Bounds3f& b) const override;
+
+    /// Radiance seen along a render-space direction (camera rays that miss everything).
+    /// Nearest texel, the same texel the sampling table uses.
+    Color3f radiance(const Vec3f& direction_render) const;
+    /// Whether camera rays see the environment ("int camera" 1, the default).
+    bool camera_visible() const { return m_camera_visible; }
+
+    /// True when a map (not a constant colour) is used.
+    bool has_map() const { return m_grid.width() > 0; }
+    /// True when LightTable::mis_compensated uses its own table (false: the map is nearly
+    /// constant, or constant, and the full table is used for both).
+    bool has_compensated_table() const { return m_mis.valid(); }
+    int map_width() const { return m_grid.width(); }
+    int map_height() const { return m_grid.height(); }
+    /// Bytes held by the texels and tables.
+    size_t memory_bytes() const;
+
+private:
+    const PiecewiseConstant2D& table_for(LightTable table) const {
+        return table == LightTable::mis_compensated && m_mis.valid() ? m_mis : m_full;
+    }
+    Color3f texel_rgb(Vec2i t) const {
+        const float* c = &m_rgb[3 * (static_cast<size_t>(t.y) * m_grid.width() + t.x)];
+        return {c[0], c[1], c[2]};
+    }
+    float texel_pdf(const PiecewiseConstant2D& table, Vec2i t) const {
+        return table.probability(t.x, t.y) / m_grid.texel_solid_angle(t.y);
+    }
+
+    Mat3f m_light_from_render;
+    Mat3f m_render_from_light;
+    LatLongGrid m_grid;
+    std::vector<float> m_rgb;
+    Color3f m_constant{0.0f};
+    PiecewiseConstant2D m_full;
+    PiecewiseConstant2D m_mis;
+    float m_fluence = 0.0f;
+    bool m_camera_visible = true;
+};
+
+}  // namespace tress

@@ -1,0 +1,48 @@
+// The rectangle light (PxrRectLight: the unit square [-0.5,0.5]^2 in the light-space XY plane,
+// emitting towards light-space +Z; AreaLightSource quads). Rectangles are sampled uniformly in
+// solid angle with the spherical-rectangle map of Urena, Fajardo and King 2013 ("An
+// Area-Preserving Parametrization for Spherical Rectangles", EGSR; section 3 for the set-up,
+// section 4 / Algorithm 1 for the sample), computed in double precision: pdf = 1 / S. The set-up
+// (four normals, four angles, S) is done once per point in prepare(). When S < 1e-7 sr (so far
+// away that area sampling is already uniform in solid angle to 1e-7) or the quad is a
+// parallelogram that is not a rectangle (a sheared transform), points are sampled uniformly by
+// area with pdf = d^2 / (A |cos theta_l|). Thread-safety: immutable after construction.
+#pragma once
+
+#include "lights/area_light.h"
+
+namespace tress {
+
+class RectLight final : public Light {
+public:
+    /// A parallelogram in render space: `corner`, edges `edge_x`, `edge_y`, unit `normal` on the
+    /// emitting side; radiance L (already scaled).
+    RectLight(const Vec3f& corner, const Vec3f& edge_x, const Vec3f& edge_y, const Vec3f& normal,
+              const Color3f& L, bool two_sided);
+
+    LightKind kind() const override { return LightKind::rect; }
+    bool prepare(const Vec3f& p, LightPoint& lp) const override;
+    bool sample(const LightPoint& lp, Vec2f u, LightTable table, LightSample& out) const override;
+    float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
+    bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
+              LightHit& out) const override;
+    float power() const override;
+    float importance(const Vec3f& p) const override;
+    bool can_reach(const Bounds3f& b) const override;
+
+    const PlanarEmitter& emitter() const { return m_emitter; }
+    const Color3f& radiance() const { return m_L; }
+    /// Whether spherical-rectangle sampling is used at all (false for sheared quads).
+    bool is_rectangle() const { return m_rectangle; }
+    /// The solid angle of the rectangle from p (double precision, 0 if unlit).
+    double solid_angle(const Vec3f& p) const;
+
+private:
+    Color3f m_L;
+    PlanarEmitter m_emitter;
+    Vec3f m_ex, m_ey, m_ez;   // unit edge directions and their cross product
+    float m_len_x = 0.0f, m_len_y = 0.0f;
+    bool m_rectangle = true;
+};
+
+}  // namespace tress

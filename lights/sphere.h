@@ -1,0 +1,42 @@
+// The sphere light (PxrSphereLight: a sphere of diameter 1 at the light-space origin, emitting
+// outwards; uniform scale only, like RenderMan). From outside, directions are sampled uniformly in
+// the cone the sphere subtends (pbrt-v4 Sphere::Sample; the cone's 1 - cos theta_max is computed
+// as sin^2 / (1 + cos) so that tiny, distant spheres keep their digits): pdf = 1 / (2 pi (1 -
+// cos theta_max)), and the distance to the surface comes from the same stable quantities. Inside
+// the sphere, a one-sided (outward) emitter sends nothing (prepare() returns false); a two-sided
+// one is seen in every direction and is sampled uniformly over the sphere of directions, pdf
+// 1 / (4 pi), which is what hair (scattering over the whole sphere) needs.
+// Thread-safety: immutable after construction.
+#pragma once
+
+#include "lights/light.h"
+
+namespace tress {
+
+class SphereLight final : public Light {
+public:
+    /// Centre and radius in render space; radiance L (already scaled).
+    SphereLight(const Vec3f& centre, float radius, const Color3f& L, bool two_sided);
+
+    LightKind kind() const override { return LightKind::sphere; }
+    bool prepare(const Vec3f& p, LightPoint& lp) const override;
+    bool sample(const LightPoint& lp, Vec2f u, LightTable table, LightSample& out) const override;
+    float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
+    bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
+              LightHit& out) const override;
+    float power() const override;
+    float importance(const Vec3f& p) const override;
+    bool can_reach(const Bounds3f& b) const override;
+
+    const Vec3f& centre() const { return m_centre; }
+    float radius() const { return m_radius; }
+    const Color3f& radiance() const { return m_L; }
+
+private:
+    Vec3f m_centre;
+    float m_radius;
+    Color3f m_L;
+    bool m_two_sided;
+};
+
+}  // namespace tress

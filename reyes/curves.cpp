@@ -1,0 +1,400 @@
+#include "reyes/curves.h"
+
+#include "reyes/util/hash.h"
+#include "reyes/util/stats.h"
+
+#include <fmt/format.h>
+
+namespace tress {
+
+namespace {
+
+const stats::Counter s_curves("geometry/curves");
+const stats::Counter s_curve_segments("geometry/curve segments");
+
+// Raises a line a -> b to cubic Bezier control values: a, a + (b-a)/3, a + 2(b-a)/3, b.
+inline void elevate_line(float a, float b, float* q, int stride) {
+    q[0] = a;
+    q[stride] = a + (b - a) / 3.0f;
+    q[2 * stride] = a + 2.0f * (b - a) / 3.0f;
+    q[3 * stride] = b;
+}
+
+// Bernstein weights of the cubic and of its derivative at t.
+inline void bernstein(float t, float w[4], float dw[4]) {
+    const float s = 1.0f - t;
+    w[0] = s * s * s;
+    w[1] = 3.0f * t * s * s;
+    w[2] = 3.0f * t * t * s;
+    w[3] = t * t * t;
+    dw[0] = -3.0f * s * s;
+    dw[1] = 3.0f * s * s - 6.0f * t * s;
+    dw[2] = 6.0f * t * s - 3.0f * t * t;
+    dw[3] = 3.0f * t * t;
+}
+
+// The controls of [t0, t1] of a cubic Bezier, for every channel (two de Casteljau splits).
+void bezier_subrange(const float* in, float* out, int stride, float t0, float t1) {
+    for (int k = 0; k < stride; ++k) {
+        float p[4] = {in[k], in[stride + k], in[2 * stride + k], in[3 * stride + k]};
+        // Left part of a split at t1: p0, p01, p012, p0123.
+        auto split_left = [](float q[4], float t) {
+            const float a = glm::mix(q[0], q[1], t), b = glm::mix(q[1], q[2], t),
+                        c = glm::mix(q[2], q[3], t);
+            const float d = glm::mix(a, b, t), e = glm::mix(b, c, t);
+            q[1] = a;
+            q[2] = d;
+            q[3] = glm::mix(d, e, t);
+        };
+        auto split_right = [](float q[4], float t) {
+            const float a = glm::mix(q[0], q[1], t), b = glm::mix(q[1], q[2], t),
+                        c = glm::mix(q[2], q[3], t);
+            const float d = glm::mix(a, b, t), e = glm::mix(b, c, t);
+            q[0] = glm::mix(d, e, t);
+            q[1] = e;
+            q[2] = c;
+        };
+        if (t1 < 1.0f) split_left(p, t1);
+        if (t0 > 0.0f) split_right(p, t1 > 0.0f ? t0 / t1 : 0.0f);
+        for (int i = 0; i < 4; ++i) out[i * stride + k] = p[i];
+    }
+}
+
+struct Layout {
+    int nsegs, nvarying;
+};
+
+}  // namespace
+
+std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::string* error) {
+    auto fail = [&](std::string msg) {
+        if (error) *error = std::move(msg);
+        return nullptr;
+    };
+    const int vstep = d.cubic ? d.basis.step : 1;
+    if (d.cubic && (vstep < 1 || vstep > 4)) return fail(fmt::format("basis step {} is not in 1..4", vstep));
+    std::vector<Layout> layout;
+    layout.reserve(d.nvertices.size());
+    size_t total_vertices = 0, total_varying = 0;
+    int total_segments = 0;
+    for (size_t c = 0; c < d.nvertices.size(); ++c) {
+        const int nv = d.nvertices[c];
+        int nsegs;
+        if (d.cubic) {
+            if (d.periodic) {
+                if (nv < 4 || nv % vstep != 0)
+                    return fail(fmt::format("curve {} has {} vertices; a periodic cubic curve with "
+                                            "step {} needs a multiple of {} (at least 4)",
+                                            c, nv, vstep, vstep));
+                nsegs = nv / vstep;
+            } else {
+                if (nv < 4 || (nv - 4) % vstep != 0)
+                    return fail(fmt::format("curve {} has {} vertices; a cubic curve with step {} "
+                                            "needs 4 + {}k",
+                                            c, nv, vstep, vstep));
+                nsegs = (nv - 4) / vstep + 1;
+            }
+        } else {
+            if (nv < 2) return fail(fmt::format("curve {} has {} vertices; a linear curve needs 2", c, nv));
+            nsegs = d.periodic ? nv : nv - 1;
+        }
+        layout.push_back({nsegs, d.periodic ? nsegs : nsegs + 1});
+        total_vertices += nv;
+        total_varying += layout.back().nvarying;
+        total_segments += nsegs;
+    }
+    if (d.P.size() != total_vertices)
+        return fail(fmt::format("\"P\" has {} points; the curves need {}", d.P.size(), total_vertices));
+    const size_t ncurves = d.nvertices.size();
+    if (d.width_varying ? d.width.size() != total_varying : d.width.size() > 1)
+        return fail(fmt::format("\"width\" has {} values; expected {}", d.width.size(), total_varying));
+    if (!d.N.empty() && d.N.size() != total_varying)
+        return fail(fmt::format("\"N\" has {} normals; expected {}", d.N.size(), total_varying));
+
+    auto data = std::make_shared<CurveData>();
+    int stride = 4;  // P, width
+    if (!d.N.empty()) {
+        data->ch_N = stride;
+        stride += 3;
+    }
+    // Decide the layout of Cs, Os and extras: a channel unless constant.
+    struct Source {
+        const PrimvarData* pv;
+        int channel;
+    };
+    std::vector<Source> sources;
+    for (const PrimvarData& pv : d.primvars) {
+        const size_t expected = pv.interp == Interp::constant  ? 1
+                                : pv.interp == Interp::uniform ? ncurves
+                                : pv.interp == Interp::vertex  ? total_vertices
+                                                               : total_varying;
+        if (pv.components <= 0 || pv.element_count() != expected)
+            return fail(fmt::format("\"{}\" has {} values; expected {}", pv.name,
+                                    pv.element_count(), expected));
+        const bool is_color = pv.name == "Cs" || pv.name == "Os";
+        if (is_color && pv.components != 3)
+            return fail(fmt::format("\"{}\" must be a color", pv.name));
+        if (pv.interp == Interp::constant) {
+            if (pv.name == "Cs") data->constant_Cs = pv.vec3(0);
+            else if (pv.name == "Os") data->constant_Os = pv.vec3(0);
+            else data->extras.push_back({pv.name, pv.components, -1, pv.values});
+            continue;
+        }
+        if (pv.name == "Cs") data->ch_Cs = stride;
+        else if (pv.name == "Os") data->ch_Os = stride;
+        else data->extras.push_back({pv.name, pv.components, stride, {}});
+        sources.push_back({&pv, stride});
+        stride += pv.components;
+    }
+    data->m_stride = stride;
+    data->m_controls.assign(size_t(total_segments) * 4 * stride, 0.0f);
+    data->m_first_segment.resize(ncurves + 1);
+    data->m_curve_bounds.resize(ncurves);
+
+    const std::array<float, 16> to_bezier =
+        d.cubic ? to_bezier_matrix(d.basis.m) : std::array<float, 16>{};
+    size_t vertex_base = 0, varying_base = 0;
+    int seg_base = 0;
+    for (size_t c = 0; c < ncurves; ++c) {
+        const int nv = d.nvertices[c];
+        const Layout& l = layout[c];
+        data->m_first_segment[c] = seg_base;
+        Bounds3f bound;
+        float max_width = 0.0f;
+        for (int s = 0; s < l.nsegs; ++s) {
+            float* q = &data->m_controls[size_t(seg_base + s) * 4 * stride];
+            // Vertex-class data: 4 CVs through the basis (cubic) or a line (linear).
+            auto vertex_index = [&](int k) {
+                return vertex_base + (d.cubic ? (s * vstep + k) % nv : (s + k) % nv);
+            };
+            const size_t va = varying_base + s;
+            const size_t vb = varying_base + (d.periodic ? (s + 1) % l.nvarying : s + 1);
+            // Only vertex-class data goes through the basis; varying and uniform data are
+            // already Bezier controls of a line or a constant.
+            auto fill_vertex = [&](auto get, int channel, int comps) {
+                if (d.cubic) {
+                    for (int k = 0; k < 4; ++k)
+                        for (int m = 0; m < comps; ++m)
+                            q[k * stride + channel + m] = get(vertex_index(k), m);
+                    convert_controls(to_bezier, q + channel, stride, comps);
+                } else {
+                    for (int m = 0; m < comps; ++m)
+                        elevate_line(get(vertex_index(0), m), get(vertex_index(1), m),
+                                     q + channel + m, stride);
+                }
+            };
+            fill_vertex([&](size_t i, int m) { return d.P[i][m]; }, 0, 3);
+            const float wa = d.width_varying ? d.width[va] : (d.width.empty() ? 1.0f : d.width[0]);
+            const float wb = d.width_varying ? d.width[vb] : wa;
+            elevate_line(wa, wb, q + 3, stride);
+            if (data->ch_N >= 0)
+                for (int m = 0; m < 3; ++m) elevate_line(d.N[va][m], d.N[vb][m], q + data->ch_N + m, stride);
+            for (const Source& src : sources) {
+                const PrimvarData& pv = *src.pv;
+                const int comps = pv.components;
+                if (pv.interp == Interp::uniform) {
+                    for (int k = 0; k < 4; ++k)
+                        for (int m = 0; m < comps; ++m)
+                            q[k * stride + src.channel + m] = pv.values[c * comps + m];
+                } else if (pv.interp == Interp::vertex) {
+                    fill_vertex([&](size_t i, int m) { return pv.values[i * comps + m]; },
+                                src.channel, comps);
+                } else {
+                    for (int m = 0; m < comps; ++m)
+                        elevate_line(pv.values[va * comps + m], pv.values[vb * comps + m],
+                                     q + src.channel + m, stride);
+                }
+            }
+            for (int k = 0; k < 4; ++k) {
+                bound.extend(Vec3f(q[k * stride], q[k * stride + 1], q[k * stride + 2]));
+                max_width = std::max(max_width, std::abs(q[k * stride + 3]));
+            }
+        }
+        bound.pad(0.5f * max_width);
+        data->m_curve_bounds[c] = bound;
+        vertex_base += nv;
+        varying_base += l.nvarying;
+        seg_base += l.nsegs;
+    }
+    data->m_first_segment[ncurves] = seg_base;
+    s_curves.add(static_cast<int64_t>(ncurves));
+    s_curve_segments.add(seg_base);
+    return data;
+}
+
+CurvesPrimitive::CurvesPrimitive(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                                 std::shared_ptr<const CurveData> data, int first_curve,
+                                 int end_curve)
+    : Primitive(std::move(attributes), id), m_data(std::move(data)), m_first(first_curve), m_end(end_curve) {}
+
+Bounds3f CurvesPrimitive::bound() const {
+    Bounds3f b;
+    for (int c = m_first; c < m_end; ++c) b.extend(m_data->curve_bound(c));
+    return b;
+}
+
+void CurvesPrimitive::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
+    // Ranges of many curves halve (so bounds stay tight for culling); small ranges become segments.
+    constexpr int k_leaf_curves = 4;
+    if (m_end - m_first > k_leaf_curves) {
+        const int mid = m_first + (m_end - m_first) / 2;
+        out.push_back(std::make_unique<CurvesPrimitive>(shared_attributes(), id(), m_data, m_first, mid));
+        out.push_back(std::make_unique<CurvesPrimitive>(shared_attributes(), id(), m_data, mid, m_end));
+        return;
+    }
+    for (int c = m_first; c < m_end; ++c)
+        for (int s = 0; s < m_data->segment_count(c); ++s) {
+            const uint64_t seg_id = hash_combine({id(), uint64_t(c), uint64_t(s)});
+            out.push_back(std::make_unique<CurveSegment>(shared_attributes(), seg_id, m_data, c,
+                                                         m_data->first_segment(c) + s, 0.0f, 1.0f));
+        }
+}
+
+CurveSegment::CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                           std::shared_ptr<const CurveData> data, int curve, int segment, float t0,
+                           float t1)
+    : Primitive(std::move(attributes), id),
+      m_data(std::move(data)),
+      m_curve(curve),
+      m_segment(segment),
+      m_t0(t0),
+      m_t1(t1) {}
+
+void CurveSegment::sub_controls(float* out) const {
+    bezier_subrange(m_data->controls(m_segment), out, m_data->stride(), m_t0, m_t1);
+}
+
+Bounds3f CurveSegment::bound() const {
+    const int stride = m_data->stride();
+    std::vector<float> q(4 * stride);
+    sub_controls(q.data());
+    Bounds3f b;
+    float max_width = 0.0f;
+    for (int k = 0; k < 4; ++k) {
+        b.extend(Vec3f(q[k * stride], q[k * stride + 1], q[k * stride + 2]));
+        max_width = std::max(max_width, std::abs(q[k * stride + 3]));
+    }
+    b.pad(0.5f * max_width);
+    return b;
+}
+
+std::optional<Vec2i> CurveSegment::dice_rate(const DiceContext& ctx) const {
+    const Camera& camera = *ctx.camera;
+    const int stride = m_data->stride();
+    std::vector<float> q(4 * stride);
+    sub_controls(q.data());
+    Vec2f r[4];
+    float max_raster_width = 0.0f;
+    for (int k = 0; k < 4; ++k) {
+        const Vec3f p(q[k * stride], q[k * stride + 1], q[k * stride + 2]);
+        if (camera.projection() == ProjectionKind::perspective && !(p.z > 1e-6f)) return std::nullopt;
+        const Vec3f rp = camera.raster_from_camera(p);
+        r[k] = Vec2f(rp);
+        const float w = std::abs(q[k * stride + 3]);
+        const Vec2f rw(camera.raster_from_camera(p + Vec3f(w, 0.0f, 0.0f)));
+        max_raster_width = std::max(max_raster_width, glm::length(rw - r[k]));
+    }
+    const float length = glm::length(r[1] - r[0]) + glm::length(r[2] - r[1]) + glm::length(r[3] - r[2]);
+    if (!std::isfinite(length) || !std::isfinite(max_raster_width)) return std::nullopt;
+    const float edge = std::sqrt(std::max(attributes().shading_rate, 1e-4f));
+    const int nu = std::clamp(static_cast<int>(std::ceil(max_raster_width / edge)), 1, 16);
+    const int nv = std::max(1, static_cast<int>(std::ceil(length / edge)));
+    if (static_cast<int64_t>(nu) * nv > ctx.max_grid_size) return std::nullopt;
+    return Vec2i(nu, nv);
+}
+
+void CurveSegment::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
+    const float tm = 0.5f * (m_t0 + m_t1);
+    out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(0), m_data, m_curve,
+                                                 m_segment, m_t0, tm));
+    out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(1), m_data, m_curve,
+                                                 m_segment, tm, m_t1));
+}
+
+void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {
+    const CurveData& d = *m_data;
+    const int stride = d.stride();
+    std::vector<float> q(4 * stride), value(stride), dvalue(stride);
+    sub_controls(q.data());
+    const int nu = rate.x + 1, nv = rate.y + 1;
+    grid.allocate(nu, nv, GridKind::hair);
+    grid.attributes = &attributes();
+    grid.primitive_id = id();
+    grid.grid_id = id();
+    grid.primvars.clear();
+    for (const CurveData::Extra& e : d.extras)
+        grid.primvars.push_back({e.name, e.components, std::vector<float>(size_t(nu) * nv * e.components)});
+
+    const int local_segment = m_segment - d.first_segment(m_curve);
+    const float nsegs = static_cast<float>(d.segment_count(m_curve));
+    const Camera& camera = *ctx.camera;
+    Vec3f previous_T(0.0f);
+    for (int j = 0; j < nv; ++j) {
+        const float t = j / float(nv - 1);
+        float w[4], dw[4];
+        bernstein(t, w, dw);
+        for (int k = 0; k < stride; ++k) {
+            value[k] = w[0] * q[k] + w[1] * q[stride + k] + w[2] * q[2 * stride + k] + w[3] * q[3 * stride + k];
+            dvalue[k] = dw[0] * q[k] + dw[1] * q[stride + k] + dw[2] * q[2 * stride + k] + dw[3] * q[3 * stride + k];
+        }
+        const Vec3f P(value[0], value[1], value[2]);
+        // The tangent: the derivative, or the chord where CVs coincide, or the previous tangent.
+        Vec3f T(dvalue[0], dvalue[1], dvalue[2]);
+        if (!(glm::dot(T, T) > 1e-30f)) {
+            T = Vec3f(q[3 * stride] - q[0], q[3 * stride + 1] - q[1], q[3 * stride + 2] - q[2]);
+            if (!(glm::dot(T, T) > 1e-30f)) T = previous_T != Vec3f(0.0f) ? previous_T : Vec3f(0, 1, 0);
+        }
+        T = glm::normalize(T);
+        previous_T = T;
+        const Vec3f view = camera.view_vector(P);
+        Vec3f side(0.0f), normal(0.0f);
+        if (d.ch_N >= 0) {
+            const Vec3f N(value[d.ch_N], value[d.ch_N + 1], value[d.ch_N + 2]);
+            side = glm::cross(N, T);
+            normal = N;
+        }
+        if (!(glm::dot(side, side) > 1e-20f)) {
+            // Camera-facing: sideways is perpendicular to the tangent and the view vector.
+            side = glm::cross(T, view);
+            normal = Vec3f(0.0f);
+        }
+        if (!(glm::dot(side, side) > 1e-20f)) {
+            Vec3f b2;
+            coordinate_system(T, side, b2);  // looking straight down the fibre
+        }
+        side = glm::normalize(side);
+        if (normal == Vec3f(0.0f)) {
+            normal = glm::cross(side, T);
+            if (glm::dot(normal, view) < 0.0f) normal = -normal;
+        } else {
+            normal = glm::normalize(normal - T * glm::dot(normal, T));
+        }
+        const float width = std::abs(value[3]);
+        const Color3f Cs = d.ch_Cs >= 0 ? Color3f(value[d.ch_Cs], value[d.ch_Cs + 1], value[d.ch_Cs + 2])
+                                        : d.constant_Cs;
+        const Color3f Os = d.ch_Os >= 0 ? Color3f(value[d.ch_Os], value[d.ch_Os + 1], value[d.ch_Os + 2])
+                                        : d.constant_Os;
+        const float v_curve = (local_segment + glm::mix(m_t0, m_t1, t)) / nsegs;
+        for (int i = 0; i < nu; ++i) {
+            const float u = i / float(nu - 1);
+            const int k = grid.index(i, j);
+            grid.P[k] = P + ((u - 0.5f) * width) * side;
+            grid.N[k] = normal;
+            grid.T[k] = T;
+            grid.u[k] = u;
+            grid.v[k] = v_curve;
+            grid.width[k] = width;
+            grid.Cs[k] = Cs;
+            grid.Os[k] = Os;
+            grid.id[k] = hash_combine({id(), uint64_t(k)});
+            for (size_t e = 0; e < d.extras.size(); ++e) {
+                const CurveData::Extra& ex = d.extras[e];
+                float* dst = &grid.primvars[e].values[size_t(k) * ex.components];
+                for (int m = 0; m < ex.components; ++m)
+                    dst[m] = ex.channel >= 0 ? value[ex.channel + m] : ex.value[m];
+            }
+        }
+    }
+}
+
+}  // namespace tress

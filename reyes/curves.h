@@ -1,0 +1,102 @@
+// RiCurves: linear and cubic curves of any basis and step, periodic or not, with varying or
+// constant width, optional N (oriented ribbons), Cs/Os and extra primitive variables of any
+// storage class. At build time every segment is converted to cubic Bezier control values for all
+// of its channels (RISpec basis -> Bezier, linear and varying data as degree-elevated lines), so
+// splitting is de Casteljau on one array and dicing evaluates one polynomial form.
+// Dicing makes a ribbon grid two (or more) vertices across and n along: without N the ribbon faces
+// the camera, its sideways direction recomputed at every diced vertex from the tangent and the
+// view vector; with N it lies perpendicular to N.
+#pragma once
+
+#include "reyes/basis.h"
+#include "reyes/primitive.h"
+#include "reyes/primvars.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tress {
+
+/// Everything a Curves request says, already in render space (P, N) with widths in render units.
+struct CurvesDesc {
+    std::vector<int> nvertices;
+    bool cubic = true;
+    bool periodic = false;
+    CubicBasis basis;            ///< the v basis and step (ignored for linear curves)
+    std::vector<Vec3f> P;        ///< vertex class, render space
+    std::vector<float> width;    ///< varying widths, or one constant width, render units
+    bool width_varying = false;
+    std::vector<Vec3f> N;        ///< varying normals (optional), render space
+    PrimvarList primvars;        ///< Cs, Os and extra float variables of any class
+};
+
+/// The converted control data of a whole Curves request, shared by every piece of it.
+class CurveData {
+public:
+    /// Converts a description; returns nullptr and sets *error when counts do not match.
+    static std::shared_ptr<const CurveData> build(const CurvesDesc& desc, std::string* error);
+
+    int curve_count() const { return static_cast<int>(m_first_segment.size()) - 1; }
+    int segment_count(int curve) const { return m_first_segment[curve + 1] - m_first_segment[curve]; }
+    int first_segment(int curve) const { return m_first_segment[curve]; }
+    int total_segments() const { return m_first_segment.back(); }
+    int stride() const { return m_stride; }
+    /// The 4 Bezier control values (stride floats each) of a segment.
+    const float* controls(int segment) const { return &m_controls[size_t(segment) * 4 * m_stride]; }
+    const Bounds3f& curve_bound(int curve) const { return m_curve_bounds[curve]; }
+
+    // Channel offsets within a control value; -1 when absent (then the constant applies).
+    int ch_width = 3, ch_N = -1, ch_Cs = -1, ch_Os = -1;
+    Color3f constant_Cs{1.0f}, constant_Os{1.0f};
+    struct Extra {
+        std::string name;
+        int components;
+        int channel;                // offset in the control value, or -1 when constant
+        std::vector<float> value;   // the constant value
+    };
+    std::vector<Extra> extras;
+
+private:
+    std::vector<int> m_first_segment;  // per curve, plus one past the end
+    std::vector<float> m_controls;
+    std::vector<Bounds3f> m_curve_bounds;
+    int m_stride = 4;
+};
+
+/// A range of whole curves of one request (the top-level primitive and its first splits).
+class CurvesPrimitive : public Primitive {
+public:
+    CurvesPrimitive(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                    std::shared_ptr<const CurveData> data, int first_curve, int end_curve);
+    Bounds3f bound() const override;
+    std::optional<Vec2i> dice_rate(const DiceContext&) const override { return std::nullopt; }
+    void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
+    void dice(const DiceContext&, Vec2i, Grid&) const override {}
+    void add_occluders(OccluderSet& set) const override;
+
+private:
+    std::shared_ptr<const CurveData> m_data;
+    int m_first, m_end;
+};
+
+/// A piece [t0, t1] of one cubic Bezier segment: the leaf that dices into a ribbon.
+class CurveSegment : public Primitive {
+public:
+    CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                 std::shared_ptr<const CurveData> data, int curve, int segment, float t0, float t1);
+    Bounds3f bound() const override;
+    std::optional<Vec2i> dice_rate(const DiceContext& ctx) const override;
+    void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
+    void dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const override;
+
+    /// Control values of the sub-segment [t0, t1] (4 x stride floats).
+    void sub_controls(float* out) const;
+
+private:
+    std::shared_ptr<const CurveData> m_data;
+    int m_curve, m_segment;
+    float m_t0, m_t1;
+};
+
+}  // namespace tress

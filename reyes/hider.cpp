@@ -1,0 +1,206 @@
+#include "reyes/hider.h"
+
+#include "reyes/util/hash.h"
+#include "reyes/util/stats.h"
+
+#include <algorithm>
+
+namespace tress {
+
+namespace {
+
+const stats::Counter s_micropolygons("hider/micropolygons sampled");
+const stats::Counter s_sample_tests("hider/sample tests");
+const stats::Counter s_fragments("hider/transparent fragments");
+
+struct Triangle {
+    Vec2f a, b, c;
+    float area;  // twice the signed area
+};
+
+inline float edge(const Vec2f& a, const Vec2f& b, const Vec2f& p) {
+    return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+}
+
+}  // namespace
+
+BucketHider::BucketHider(const HiderSettings& settings, int x0, int y0, int x1, int y1)
+    : m_settings(settings),
+      m_x0(x0),
+      m_y0(y0),
+      m_x1(x1),
+      m_y1(y1),
+      m_spp(std::max(1, settings.samples_x) * std::max(1, settings.samples_y)),
+      m_channels(4 + settings.aov_floats) {
+    const int npix = (x1 - x0) * (y1 - y0);
+    const int n = npix * m_spp;
+    m_pos.resize(n);
+    m_z.assign(n, k_infinity);
+    m_value.assign(size_t(n) * m_channels, 0.0f);
+    m_pixel_max_z.assign(npix, k_infinity);
+    const int sx = std::max(1, settings.samples_x), sy = std::max(1, settings.samples_y);
+    // Stratified jitter seeded by the pixel, so a pixel's samples do not depend on the bucket.
+    for (int py = y0; py < y1; ++py)
+        for (int px = x0; px < x1; ++px) {
+            Pcg32 rng(hash_combine({settings.seed, uint64_t(px), uint64_t(py)}));
+            for (int s = 0; s < m_spp; ++s) {
+                const int i = s % sx, j = s / sx;
+                m_pos[sample_index(px, py, s)] =
+                    Vec2f(px + (i + rng.next_float()) / sx, py + (j + rng.next_float()) / sy);
+            }
+        }
+    if (settings.background) {
+        for (int k = 0; k < n; ++k) {
+            const Color3f c = settings.background(m_pos[k]);
+            m_value[size_t(k) * m_channels + 0] = c.x;
+            m_value[size_t(k) * m_channels + 1] = c.y;
+            m_value[size_t(k) * m_channels + 2] = c.z;
+        }
+    }
+}
+
+bool BucketHider::occluded(const Bounds2f& raster, float zmin) const {
+    const int px0 = std::max(m_x0, static_cast<int>(std::floor(raster.min.x)));
+    const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(raster.max.x)));
+    const int py0 = std::max(m_y0, static_cast<int>(std::floor(raster.min.y)));
+    const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(raster.max.y)));
+    if (px0 > px1 || py0 > py1) return true;  // covers no sample of this bucket at all
+    for (int py = py0; py <= py1; ++py)
+        for (int px = px0; px <= px1; ++px)
+            if (!(m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] < zmin)) return false;
+    return true;
+}
+
+void BucketHider::update_pixel_depths(const Bounds2f& raster) {
+    const int px0 = std::max(m_x0, static_cast<int>(std::floor(raster.min.x)));
+    const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(raster.max.x)));
+    const int py0 = std::max(m_y0, static_cast<int>(std::floor(raster.min.y)));
+    const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(raster.max.y)));
+    for (int py = py0; py <= py1; ++py)
+        for (int px = px0; px <= px1; ++px) {
+            float zmax = 0.0f;
+            for (int s = 0; s < m_spp; ++s) zmax = std::max(zmax, m_z[sample_index(px, py, s)]);
+            m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] = zmax;
+        }
+}
+
+void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
+    const int stride = g.aov_stride;
+    const int nvalues = 6 + stride;
+    int64_t tests = 0, mps = 0;
+    for (int j = 0; j + 1 < g.nv; ++j)
+        for (int i = 0; i + 1 < g.nu; ++i) {
+            const int ia = j * g.nu + i, ib = ia + 1, ic = ia + g.nu + 1, id = ia + g.nu;
+            const Vec3f& ra = g.raster[ia];
+            const Vec3f& rb = g.raster[ib];
+            const Vec3f& rc = g.raster[ic];
+            const Vec3f& rd = g.raster[id];
+            const float xmin = std::min({ra.x, rb.x, rc.x, rd.x}), xmax = std::max({ra.x, rb.x, rc.x, rd.x});
+            const float ymin = std::min({ra.y, rb.y, rc.y, rd.y}), ymax = std::max({ra.y, rb.y, rc.y, rd.y});
+            const int px0 = std::max(m_x0, static_cast<int>(std::floor(xmin)));
+            const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(xmax)));
+            const int py0 = std::max(m_y0, static_cast<int>(std::floor(ymin)));
+            const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(ymax)));
+            if (px0 > px1 || py0 > py1 || !std::isfinite(xmin + xmax + ymin + ymax)) continue;
+            ++mps;
+            // Two triangles (a, b, c) and (a, c, d); the shared edge a-c belongs to the first.
+            const int tri[2][3] = {{ia, ib, ic}, {ia, ic, id}};
+            for (int t = 0; t < 2; ++t) {
+                const Vec2f a(g.raster[tri[t][0]]), b(g.raster[tri[t][1]]), c(g.raster[tri[t][2]]);
+                float area = edge(a, b, c);
+                if (area == 0.0f || !std::isfinite(area)) continue;
+                const float sign = area > 0.0f ? 1.0f : -1.0f;
+                area *= sign;
+                for (int py = py0; py <= py1; ++py)
+                    for (int px = px0; px <= px1; ++px)
+                        for (int s = 0; s < m_spp; ++s) {
+                            const int si = sample_index(px, py, s);
+                            const Vec2f p = m_pos[si];
+                            ++tests;
+                            // Barycentrics: w0 for a, w1 for b, w2 for c.
+                            const float w0 = sign * edge(b, c, p), w1 = sign * edge(c, a, p),
+                                        w2 = sign * edge(a, b, p);
+                            if (w0 < 0.0f || w1 < 0.0f || w2 < 0.0f) continue;
+                            if (t == 1 && w1 == 0.0f) continue;  // on edge a-c: first triangle's
+                            const float l0 = w0 / area, l1 = w1 / area, l2 = w2 / area;
+                            const float z = l0 * g.raster[tri[t][0]].z + l1 * g.raster[tri[t][1]].z +
+                                            l2 * g.raster[tri[t][2]].z;
+                            if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si])
+                                continue;
+                            auto lerp3 = [&](const std::vector<Color3f>& v) {
+                                return l0 * v[tri[t][0]] + l1 * v[tri[t][1]] + l2 * v[tri[t][2]];
+                            };
+                            const Color3f Ci = lerp3(g.Ci);
+                            const Color3f Oi = g.opaque ? Color3f(1.0f) : lerp3(g.Oi);
+                            const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
+                            float* dst;
+                            if (opaque) {
+                                m_z[si] = z;
+                                dst = &m_value[size_t(si) * m_channels];
+                                dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
+                                dst += 4;
+                            } else {
+                                const uint32_t offset = static_cast<uint32_t>(m_fragment_values.size());
+                                m_fragments.push_back({si, z, order, offset});
+                                m_fragment_values.resize(offset + nvalues);
+                                dst = &m_fragment_values[offset];
+                                dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z;
+                                dst[3] = Oi.x, dst[4] = Oi.y, dst[5] = Oi.z;
+                                dst += 6;
+                            }
+                            for (int k = 0; k < stride; ++k)
+                                dst[k] = l0 * g.aov[size_t(tri[t][0]) * stride + k] +
+                                         l1 * g.aov[size_t(tri[t][1]) * stride + k] +
+                                         l2 * g.aov[size_t(tri[t][2]) * stride + k];
+                        }
+            }
+        }
+    s_micropolygons.add(mps);
+    s_sample_tests.add(tests);
+    if (g.opaque) update_pixel_depths(g.raster_bound);
+}
+
+void BucketHider::resolve() {
+    s_fragments.add(static_cast<int64_t>(m_fragments.size()));
+    for (size_t k = 0; k < m_z.size(); ++k)
+        if (m_z[k] < k_infinity) ++m_samples_hit;
+    if (m_fragments.empty()) return;
+    std::sort(m_fragments.begin(), m_fragments.end(), [](const Fragment& a, const Fragment& b) {
+        if (a.sample != b.sample) return a.sample < b.sample;
+        if (a.z != b.z) return a.z < b.z;
+        return a.order < b.order;
+    });
+    const int stride = m_channels - 4;
+    std::vector<float> acc(m_channels);
+    size_t f = 0;
+    while (f < m_fragments.size()) {
+        const int si = m_fragments[f].sample;
+        // Front to back: acc += T * Oi * Ci, T *= 1 - Oi, then the opaque value behind.
+        std::fill(acc.begin(), acc.end(), 0.0f);
+        Color3f T(1.0f);
+        bool any = false;
+        for (; f < m_fragments.size() && m_fragments[f].sample == si; ++f) {
+            if (!(m_fragments[f].z < m_z[si])) continue;  // hidden by the opaque hit
+            any = true;
+            const float* v = &m_fragment_values[m_fragments[f].offset];
+            const Color3f Oi(v[3], v[4], v[5]);
+            const Color3f w = T * Oi;
+            acc[0] += w.x * v[0];
+            acc[1] += w.y * v[1];
+            acc[2] += w.z * v[2];
+            const float wa = (w.x + w.y + w.z) / 3.0f;
+            for (int k = 0; k < stride; ++k) acc[4 + k] += wa * v[6 + k];
+            T *= Color3f(1.0f) - Oi;
+        }
+        if (!any) continue;
+        float* dst = &m_value[size_t(si) * m_channels];
+        const float ta = (T.x + T.y + T.z) / 3.0f;
+        dst[0] = acc[0] + T.x * dst[0];
+        dst[1] = acc[1] + T.y * dst[1];
+        dst[2] = acc[2] + T.z * dst[2];
+        dst[3] = 1.0f - ta * (1.0f - dst[3]);
+        for (int k = 0; k < stride; ++k) dst[4 + k] = acc[4 + k] + ta * dst[4 + k];
+    }
+}
+
+}  // namespace tress

@@ -1,0 +1,78 @@
+// The stochastic hider of one bucket (Cook et al. 1987): jittered sample positions inside every
+// pixel of the bucket's sample region (the bucket grown by the filter radius), micropolygons tested
+// against the samples they may cover, a nearest opaque hit per sample, and semi-transparent
+// fragments kept and composited front to back (with ties in depth broken by grid order, so the
+// result never depends on threads). Also the bucket's occlusion test: a grid whose bound lies behind
+// the opaque samples under it need neither be shaded nor sampled.
+// Thread-safety: one BucketHider per bucket task.
+#pragma once
+
+#include "reyes/shade.h"
+#include "reyes/util/bounds.h"
+
+#include <functional>
+#include <vector>
+
+namespace tress {
+
+class Camera;
+
+struct HiderSettings {
+    int samples_x = 2, samples_y = 2;  ///< PixelSamples
+    uint64_t seed = 0;
+    int aov_floats = 0;
+    float near_clip = 0.0f, far_clip = 1e30f;
+    /// Radiance for a sample that hits nothing (the camera-visible environment), or empty.
+    std::function<Color3f(Vec2f raster)> background;
+};
+
+class BucketHider {
+public:
+    /// Samples the pixels [x0, x1) x [y0, y1).
+    BucketHider(const HiderSettings& settings, int x0, int y0, int x1, int y1);
+
+    /// Tests every micropolygon of the grid against the samples; `order` breaks depth ties.
+    void sample(const ShadedGrid& grid, uint32_t order);
+    /// True when every sample under `raster` already has an opaque hit nearer than zmin.
+    bool occluded(const Bounds2f& raster, float zmin) const;
+    /// Composites the transparent fragments over the opaque hit or background of every sample.
+    void resolve();
+
+    int x0() const { return m_x0; }
+    int y0() const { return m_y0; }
+    int x1() const { return m_x1; }
+    int y1() const { return m_y1; }
+    int samples_per_pixel() const { return m_spp; }
+    /// Floats per resolved sample: R G B A then the AOVs.
+    int channels() const { return m_channels; }
+    Vec2f sample_position(int px, int py, int s) const { return m_pos[sample_index(px, py, s)]; }
+    /// The resolved value of a sample (valid after resolve()).
+    const float* sample_value(int px, int py, int s) const {
+        return &m_value[size_t(sample_index(px, py, s)) * m_channels];
+    }
+    int64_t samples_hit() const { return m_samples_hit; }
+
+private:
+    int sample_index(int px, int py, int s) const {
+        return ((py - m_y0) * (m_x1 - m_x0) + (px - m_x0)) * m_spp + s;
+    }
+    void update_pixel_depths(const Bounds2f& raster);
+
+    HiderSettings m_settings;
+    int m_x0, m_y0, m_x1, m_y1, m_spp, m_channels;
+    std::vector<Vec2f> m_pos;
+    std::vector<float> m_z;            // nearest opaque depth per sample
+    std::vector<float> m_value;        // opaque value per sample, then the resolved value
+    std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples
+    struct Fragment {
+        int sample;
+        float z;
+        uint32_t order;
+        uint32_t offset;  // into m_fragment_values: Ci(3) Oi(3) aov(...)
+    };
+    std::vector<Fragment> m_fragments;
+    std::vector<float> m_fragment_values;
+    int64_t m_samples_hit = 0;
+};
+
+}  // namespace tress

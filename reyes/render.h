@@ -1,0 +1,31 @@
+// The frame driver (Cook et al. 1987, with Pixie's and Aqsis' bucket refinements):
+//  1. bound, cull and split every primitive until its pieces are diceable (in parallel), keeping
+//     for each leaf its raster bound, nearest depth and dice rate;
+//  2. render buckets in parallel (TBB). A bucket takes the leaves over its sample region nearest
+//     first, skips those behind its opaque samples (occlusion culling), and samples the shaded grid
+//     of the others. A leaf is diced and shaded once, by the first bucket that needs it, and its
+//     grid is freed when the last bucket it overlaps is done with it, so memory holds only the grids
+//     of buckets in flight;
+//  3. filter each bucket's samples into its own pixels.
+// Every random number comes from stable ids, so the image is the same for any thread count and
+// bucket order.
+#pragma once
+
+#include "reyes/image.h"
+#include "reyes/scene.h"
+
+#include <functional>
+
+namespace tress {
+
+struct RenderSettings {
+    int threads = 0;  ///< 0: all cores
+    /// Called with (buckets done, buckets in all) after each bucket; may be empty.
+    std::function<void(int, int)> progress;
+};
+
+/// Renders the scene's camera view; the image has R, G, B, A and the scene's AOV channels, the
+/// size of the crop window.
+Image render(const Scene& scene, const RenderSettings& settings);
+
+}  // namespace tress

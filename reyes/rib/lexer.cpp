@@ -1,0 +1,355 @@
+// RIB tokenizer: ASCII tokens here, binary tokens decoded by binary.cpp.
+#include "reyes/rib/lexer.h"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+#include "reyes/rib/binary.h"
+
+namespace tress::rib {
+
+namespace {
+
+enum CharClass : unsigned char { k_other = 0, k_space = 1, k_delimiter = 2 };
+
+// Whitespace (every control character and space) and the bytes that end a bare word.
+constexpr std::array<unsigned char, 256> make_classes() {
+    std::array<unsigned char, 256> t{};
+    for (int c = 0; c <= 0x20; ++c) t[c] = k_space;
+    t[0x7f] = k_space;
+    for (unsigned char c : {'"', '[', ']', '#'}) t[c] = k_delimiter;
+    for (int c = 0x80; c < 256; ++c) t[c] = k_delimiter;
+    return t;
+}
+constexpr std::array<unsigned char, 256> k_classes = make_classes();
+
+// RIB numbers become floats: anything larger would turn into infinity.
+constexpr double k_float_max = std::numeric_limits<float>::max();
+
+inline bool ends_word(char c) {
+    return k_classes[static_cast<unsigned char>(c)] != k_other;
+}
+
+std::string printable(std::string_view s) {
+    if (s.size() > 40) return std::string(s.substr(0, 37)) + "...";
+    return std::string(s);
+}
+
+}  // namespace
+
+std::string describe(const Token& token) {
+    switch (token.type) {
+        case TokenType::end:
+            return "end of file";
+        case TokenType::name:
+            return fmt::format("request {}", printable(token.text));
+        case TokenType::number:
+            return fmt::format("number {}", token.number);
+        case TokenType::string:
+            return fmt::format("string \"{}\"", printable(token.text));
+        case TokenType::array_begin:
+            return "'['";
+        case TokenType::array_end:
+            return "']'";
+        case TokenType::float_array:
+            return "binary float array";
+        case TokenType::error:
+            return "invalid token";
+    }
+    return "?";
+}
+
+Lexer::Lexer(std::string_view data, std::shared_ptr<const std::string> file)
+    : m_p(data.data()),
+      m_end(data.data() + data.size()),
+      m_line_start(data.data()),
+      m_file(std::move(file)) {}
+
+SourceLoc Lexer::here() const {
+    return {m_file, m_line, column_of(m_p)};
+}
+
+void Lexer::error(int line, int column, std::string message) {
+    m_error = std::move(message);
+    m_token.type = TokenType::error;
+    m_token.text = m_error;
+    m_token.line = line;
+    m_token.column = column;
+}
+
+void Lexer::skip_space_and_comments() {
+    while (m_p < m_end) {
+        const char c = *m_p;
+        if (c == '\n') {
+            ++m_line;
+            m_line_start = ++m_p;
+        } else if (k_classes[static_cast<unsigned char>(c)] == k_space) {
+            ++m_p;
+        } else if (c == '#') {
+            // Comments and ## structure comments run to the end of the line.
+            while (m_p < m_end && *m_p != '\n') ++m_p;
+        } else {
+            return;
+        }
+    }
+}
+
+const Token& Lexer::next() {
+    for (;;) {
+        skip_space_and_comments();
+        m_token = Token{};
+        m_token.line = m_line;
+        m_token.column = column_of(m_p);
+        if (m_p >= m_end) return m_token;
+        const char c = *m_p;
+        if (static_cast<unsigned char>(c) >= 0x80) {
+            lex_binary();
+            if (m_token.type == TokenType::end) continue;  // a definition, no token
+            return m_token;
+        }
+        if ((c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.') {
+            lex_number();
+        } else if (c == '"') {
+            lex_string();
+        } else if (c == '[') {
+            m_token.type = TokenType::array_begin;
+            ++m_p;
+        } else if (c == ']') {
+            m_token.type = TokenType::array_end;
+            ++m_p;
+        } else {
+            const char* start = m_p;
+            while (m_p < m_end && !ends_word(*m_p)) ++m_p;
+            m_token.type = TokenType::name;
+            m_token.text = std::string_view(start, static_cast<size_t>(m_p - start));
+        }
+        return m_token;
+    }
+}
+
+void Lexer::lex_number() {
+    const char* start = m_p;
+    while (m_p < m_end && !ends_word(*m_p)) ++m_p;
+    const char* first = start;
+    if (*first == '+') ++first;
+    bool integer = true;
+    for (const char* q = first; q < m_p; ++q)
+        if (*q == '.' || *q == 'e' || *q == 'E') integer = false;
+    double value = 0.0;
+    auto [ptr, ec] = std::from_chars(first, m_p, value);
+    const std::string_view text(start, static_cast<size_t>(m_p - start));
+    if (ec == std::errc::result_out_of_range && ptr == m_p &&
+        (text.find("e-") != std::string_view::npos || text.find("E-") != std::string_view::npos)) {
+        value = 0.0;  // underflow: a tiny number is zero
+        ec = std::errc();
+    }
+    // from_chars also accepts "inf" and "nan" after a sign: not RIB numbers.
+    if (ec == std::errc::invalid_argument || ptr != m_p || first == m_p ||
+        (ec == std::errc() && !std::isfinite(value))) {
+        error(m_token.line, m_token.column, fmt::format("malformed number '{}'", printable(text)));
+        return;
+    }
+    if (ec == std::errc::result_out_of_range || !(std::fabs(value) <= k_float_max)) {
+        error(m_token.line, m_token.column,
+              fmt::format("number '{}' is out of range", printable(text)));
+        return;
+    }
+    m_token.type = TokenType::number;
+    m_token.number = value;
+    m_token.integer = integer;
+}
+
+void Lexer::lex_string() {
+    const int line = m_token.line;
+    const int column = m_token.column;
+    const char* start = ++m_p;
+    // Fast path: no escapes, the contents are a view into the buffer.
+    while (m_p < m_end && *m_p != '"' && *m_p != '\\') {
+        if (*m_p == '\n') {
+            ++m_line;
+            m_line_start = m_p + 1;
+        }
+        ++m_p;
+    }
+    if (m_p < m_end && *m_p == '"') {
+        m_token.type = TokenType::string;
+        m_token.text = std::string_view(start, static_cast<size_t>(m_p - start));
+        ++m_p;
+        return;
+    }
+    m_scratch.assign(start, m_p);
+    while (m_p < m_end && *m_p != '"') {
+        char c = *m_p++;
+        if (c == '\n') {
+            ++m_line;
+            m_line_start = m_p;
+        }
+        if (c != '\\' || m_p >= m_end) {
+            m_scratch += c;
+            continue;
+        }
+        // C escapes (RISpec C.2); an unknown escape keeps its backslash (Windows paths).
+        const char e = *m_p++;
+        switch (e) {
+            case 'n':
+                m_scratch += '\n';
+                break;
+            case 't':
+                m_scratch += '\t';
+                break;
+            case 'r':
+                m_scratch += '\r';
+                break;
+            case 'b':
+                m_scratch += '\b';
+                break;
+            case 'f':
+                m_scratch += '\f';
+                break;
+            case '\\':
+                m_scratch += '\\';
+                break;
+            case '"':
+                m_scratch += '"';
+                break;
+            case '\'':
+                m_scratch += '\'';
+                break;
+            case '\r':
+                if (m_p < m_end && *m_p == '\n') ++m_p;
+                ++m_line;
+                m_line_start = m_p;
+                break;
+            case '\n':
+                ++m_line;
+                m_line_start = m_p;
+                break;
+            default:
+                if (e >= '0' && e <= '7') {
+                    int v = e - '0';
+                    for (int k = 0; k < 2 && m_p < m_end && *m_p >= '0' && *m_p <= '7'; ++k)
+                        v = v * 8 + (*m_p++ - '0');
+                    m_scratch += static_cast<char>(v & 0xff);
+                } else {
+                    m_scratch += '\\';
+                    m_scratch += e;
+                }
+        }
+    }
+    if (m_p >= m_end) {
+        error(line, column, "unterminated string");
+        m_token.type = TokenType::error;
+        return;
+    }
+    ++m_p;
+    m_token.type = TokenType::string;
+    m_token.text = m_scratch;
+}
+
+void Lexer::lex_binary() {
+    const auto* p = reinterpret_cast<const unsigned char*>(m_p);
+    const auto* end = reinterpret_cast<const unsigned char*>(m_end);
+    const int line = m_token.line;
+    const int column = m_token.column;
+    m_floats.clear();
+    const BinaryToken b = decode_binary(p, end, m_floats);
+    if (b.kind == BinaryKind::truncated) {
+        error(line, column,
+              fmt::format("binary token \\{:o} is cut off by the end of the file", p[0]));
+        m_p = m_end;
+        m_token.type = TokenType::error;
+        return;
+    }
+    m_p += b.length;
+    switch (b.kind) {
+        case BinaryKind::number:
+            m_token.type = TokenType::number;
+            m_token.number = b.number;
+            m_token.integer = p[0] <= 0203;
+            if (!(std::fabs(b.number) <= k_float_max)) {
+                error(line, column, "binary number is not a finite float");
+                m_token.type = TokenType::error;
+            }
+            return;
+        case BinaryKind::string:
+            m_token.type = TokenType::string;
+            m_token.text = b.text;
+            return;
+        case BinaryKind::float_array:
+            for (float f : m_floats) {
+                if (!std::isfinite(f)) {
+                    error(line, column, "binary float array holds a value that is not finite");
+                    m_token.type = TokenType::error;
+                    return;
+                }
+            }
+            m_token.type = TokenType::float_array;
+            m_token.floats = m_floats.data();
+            m_token.float_count = m_floats.size();
+            return;
+        case BinaryKind::request_ref:
+            if (!m_request_defined[b.code]) {
+                error(line, column, fmt::format("binary request code {} is not defined", b.code));
+                m_token.type = TokenType::error;
+                return;
+            }
+            m_token.type = TokenType::name;
+            m_token.text = m_request_codes[b.code];
+            return;
+        case BinaryKind::string_ref:
+            if (b.code >= m_string_defined.size() || !m_string_defined[b.code]) {
+                error(line, column, fmt::format("binary string {} is not defined", b.code));
+                m_token.type = TokenType::error;
+                return;
+            }
+            m_token.type = TokenType::string;
+            m_token.text = m_strings[b.code];
+            return;
+        case BinaryKind::define_request:
+        case BinaryKind::define_string: {
+            if (m_define_depth > 0) {
+                error(line, column, "a binary definition must be followed by a string");
+                m_token.type = TokenType::error;
+                return;
+            }
+            ++m_define_depth;
+            next();
+            --m_define_depth;
+            if (m_token.type == TokenType::error) return;
+            if (m_token.type != TokenType::string) {
+                error(line, column,
+                      fmt::format("a binary definition must be followed by a "
+                                  "string, found {}",
+                                  describe(m_token)));
+                return;
+            }
+            std::string value(m_token.text);  // may view m_strings, which may grow below
+            if (b.kind == BinaryKind::define_request) {
+                m_request_codes[b.code] = std::move(value);
+                m_request_defined[b.code] = true;
+            } else {
+                if (b.code >= m_strings.size()) {
+                    m_strings.resize(b.code + 1);
+                    m_string_defined.resize(b.code + 1, false);
+                }
+                m_strings[b.code] = std::move(value);
+                m_string_defined[b.code] = true;
+            }
+            m_token = Token{};  // type end: the caller reads on
+            return;
+        }
+        case BinaryKind::end_marker:
+            m_token.type = TokenType::end;
+            return;
+        case BinaryKind::bad:
+        default:
+            error(line, column, fmt::format("invalid binary token \\{:o}", p[0]));
+            m_token.type = TokenType::error;
+            return;
+    }
+}
+
+}  // namespace tress::rib

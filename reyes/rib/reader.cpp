@@ -1,0 +1,182 @@
+// RIB reading: file loading, dispatch, ReadArchive and inline archives, Declare, searchpath.
+#include "reyes/rib/reader.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "reyes/rib/lexer.h"
+#include "reyes/rib/parser.h"
+#include "reyes/rib/source.h"
+
+namespace tress::rib {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string directory_of(const SourceLoc& loc) {
+    if (!loc.file) return {};
+    return fs::path(*loc.file).parent_path().string();
+}
+
+std::string canonical_name(const std::string& path) {
+    std::error_code ec;
+    const fs::path p = fs::weakly_canonical(path, ec);
+    return ec ? path : p.string();
+}
+
+}  // namespace
+
+Reader::Reader(Diagnostics& diagnostics) : m_diagnostics(diagnostics) {}
+
+bool Reader::read_file(const std::string& path, RequestHandler& handler) {
+    const int errors = m_diagnostics.error_count();
+    const bool opened = read_path(path, SourceLoc{}, {}, handler, 0);
+    return opened && m_diagnostics.error_count() == errors;
+}
+
+bool Reader::read_string(std::string_view text, const std::string& name, RequestHandler& handler) {
+    const int errors = m_diagnostics.error_count();
+    read_bytes(text, name, handler, 0);
+    return m_diagnostics.error_count() == errors;
+}
+
+std::string Reader::resolve_path(const std::string& name, const SourceLoc& from,
+                                 std::string_view kind) const {
+    return m_paths.resolve(name, directory_of(from), kind);
+}
+
+bool Reader::read_path(const std::string& path, const SourceLoc& from, std::string_view request,
+                       RequestHandler& handler, int depth) {
+    std::string bytes;
+    std::string why;
+    if (!read_whole_file(path, bytes, why)) {
+        m_diagnostics.error(from, request, fmt::format("cannot read \"{}\": {}", path, why));
+        return false;
+    }
+    const std::string canonical = canonical_name(path);
+    m_open.push_back(canonical);
+    read_bytes(bytes, path, handler, depth);
+    m_open.pop_back();
+    return true;
+}
+
+void Reader::read_bytes(std::string_view bytes, const std::string& name, RequestHandler& handler,
+                        int depth) {
+    auto file = std::make_shared<const std::string>(name);
+    std::string inflated;
+    std::string gzip_error;
+    InflateStatus status = InflateStatus::ok;
+    if (is_gzip(bytes)) {
+        status = gunzip(bytes, inflated, gzip_error);
+        bytes = inflated;
+    }
+    const bool was_recording = m_recording != nullptr;
+    Lexer lexer(bytes, file);
+    Parser parser(lexer, m_declarations, m_diagnostics);
+    Request request;
+    while (parser.next(request)) dispatch(request, handler, depth);
+    if (status != InflateStatus::ok) m_diagnostics.error(lexer.here(), {}, gzip_error);
+    if (m_recording && !was_recording) {
+        m_diagnostics.error(
+            m_recording_loc, "ArchiveBegin",
+            fmt::format("archive \"{}\" is never closed by ArchiveEnd", m_recording_name));
+        m_recording.reset();
+        m_recording_nest = 0;
+    }
+}
+
+void Reader::dispatch(const Request& request, RequestHandler& handler, int depth) {
+    const std::string& name = request.name;
+    if (m_recording) {
+        if (name == "ArchiveBegin") ++m_recording_nest;
+        if (name == "ArchiveEnd" && --m_recording_nest == 0) {
+            m_archives[m_recording_name] = std::move(m_recording);
+            m_recording.reset();
+            return;
+        }
+        m_recording->push_back(request);
+        return;
+    }
+    if (name == "ArchiveBegin") {
+        m_recording = std::make_shared<Archive>();
+        m_recording_name = request.args[0].string();
+        m_recording_loc = request.loc;
+        m_recording_nest = 1;
+        return;
+    }
+    if (name == "ArchiveEnd") {
+        m_diagnostics.error(request.loc, name, "ArchiveEnd without a matching ArchiveBegin");
+        return;
+    }
+    if (name == "ReadArchive") {
+        read_archive(request, handler, depth);
+        return;
+    }
+    if (name == "Declare" && !declare(request)) return;
+    if (name == "Option" && request.args[0].string() == "searchpath") {
+        for (const Param& p : request.params.all())
+            if (!p.strings.empty())
+                m_paths.set(p.decl.name, p.strings[0], directory_of(request.loc));
+    }
+    handler.handle(request);
+}
+
+bool Reader::declare(const Request& request) {
+    Declaration decl;
+    std::string why;
+    const Arg& text = request.args[1];
+    if (!parse_declaration(text.string(), false, decl, why)) {
+        m_diagnostics.error(text.loc, request.name,
+                            fmt::format("bad declaration \"{}\": {}", text.string(), why));
+        return false;
+    }
+    decl.name = request.args[0].string();
+    if (decl.name.empty() || looks_like_inline_declaration(decl.name)) {
+        m_diagnostics.error(request.args[0].loc, request.name,
+                            fmt::format("bad parameter name \"{}\"", decl.name));
+        return false;
+    }
+    m_declarations.declare(decl);
+    return true;
+}
+
+void Reader::read_archive(const Request& request, RequestHandler& handler, int depth) {
+    const Arg& file = request.args[0];
+    const std::string& name = file.string();
+    if (depth + 1 > m_max_depth) {
+        m_diagnostics.error(
+            request.loc, request.name,
+            fmt::format("archives nested deeper than {} levels (\"{}\")", m_max_depth, name));
+        return;
+    }
+    if (const auto it = m_archives.find(name); it != m_archives.end()) {
+        const std::string key = "archive:" + name;
+        if (std::find(m_open.begin(), m_open.end(), key) != m_open.end()) {
+            m_diagnostics.error(file.loc, request.name,
+                                fmt::format("archive \"{}\" reads itself", name));
+            return;
+        }
+        const std::shared_ptr<const Archive> archive = it->second;  // survives redefinition
+        m_open.push_back(key);
+        for (const Request& r : *archive) dispatch(r, handler, depth + 1);
+        m_open.pop_back();
+        return;
+    }
+    const std::string path = resolve_path(name, file.loc, "archive");
+    if (path.empty()) {
+        m_diagnostics.error(file.loc, request.name,
+                            fmt::format("cannot find archive \"{}\"", name));
+        return;
+    }
+    if (std::find(m_open.begin(), m_open.end(), canonical_name(path)) != m_open.end()) {
+        m_diagnostics.error(file.loc, request.name,
+                            fmt::format("archive \"{}\" reads itself", name));
+        return;
+    }
+    read_path(path, file.loc, request.name, handler, depth + 1);
+}
+
+}  // namespace tress::rib

@@ -1,0 +1,72 @@
+// The RIB reader: the front door of the RIB layer. It loads a file (ASCII, binary or gzip, told
+// apart by content), parses it into Requests and hands each well-formed one to a RequestHandler.
+// The reader itself carries out the requests that are about reading rather than rendering:
+// ReadArchive (expanded in place, relative to the including file, then through the searchpath,
+// with a nesting limit and cycle detection), inline archives (ArchiveBegin/ArchiveEnd, recorded
+// and replayed by ReadArchive; neither is passed on), Declare (kept in the declaration table and
+// passed on) and Option "searchpath" (kept and passed on). Diagnostics follow
+// `file:line:col: error: message [Request]`; every error in a file is reported in one run.
+// Not thread-safe: one Reader per scene load.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "reyes/rib/declarations.h"
+#include "reyes/rib/request.h"
+#include "reyes/rib/searchpath.h"
+#include "reyes/util/diagnostics.h"
+
+namespace tress::rib {
+
+class Reader {
+  public:
+    explicit Reader(Diagnostics& diagnostics);
+
+    /// Reads a RIB file (ASCII, binary, gzip), calling handler.handle() for each well-formed
+    /// request; ReadArchive is expanded in place. Returns false if the file could not be opened
+    /// or had errors.
+    bool read_file(const std::string& path, RequestHandler& handler);
+    /// The same for RIB text in memory; `name` names it in diagnostics and anchors relative
+    /// paths (its directory part, if any).
+    bool read_string(std::string_view text, const std::string& name, RequestHandler& handler);
+
+    /// Resolves a file name the way ReadArchive does, for the given searchpath kind ("archive",
+    /// "texture", "resource"): relative to the file of `from`, then the searchpath. Returns
+    /// empty if not found.
+    std::string resolve_path(const std::string& name, const SourceLoc& from,
+                             std::string_view kind) const;
+
+    /// Deepest ReadArchive nesting accepted (default 32).
+    void set_max_archive_depth(int depth) { m_max_depth = depth; }
+    const DeclarationTable& declarations() const { return m_declarations; }
+    const SearchPaths& search_paths() const { return m_paths; }
+
+  private:
+    using Archive = std::vector<Request>;
+
+    bool read_path(const std::string& path, const SourceLoc& from, std::string_view request,
+                   RequestHandler& handler, int depth);
+    void read_bytes(std::string_view bytes, const std::string& name, RequestHandler& handler,
+                    int depth);
+    void dispatch(const Request& request, RequestHandler& handler, int depth);
+    void read_archive(const Request& request, RequestHandler& handler, int depth);
+    bool declare(const Request& request);  // false (reported) for a bad declaration
+
+    Diagnostics& m_diagnostics;
+    DeclarationTable m_declarations;
+    SearchPaths m_paths;
+    int m_max_depth = 32;
+    std::vector<std::string> m_open;  // canonical paths and inline archive names being read
+    std::map<std::string, std::shared_ptr<const Archive>> m_archives;
+    // Inline archive being recorded.
+    std::shared_ptr<Archive> m_recording;
+    std::string m_recording_name;
+    SourceLoc m_recording_loc;
+    int m_recording_nest = 0;
+};
+
+}  // namespace tress::rib

@@ -1,0 +1,52 @@
+// The frozen scene: camera, render options, primitives, lights and outputs, as the RIB loader
+// left them. After freeze() nothing changes; buckets share it by const reference.
+#pragma once
+
+#include "lights/light.h"
+#include "reyes/camera.h"
+#include "reyes/filter.h"
+#include "reyes/primitive.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tress {
+
+/// Display "name" "type" "mode": one output image (the first is the primary, "+name" adds more).
+struct DisplayDesc {
+    std::string name;
+    std::string type;   ///< file, tiff, openexr, png...
+    std::string mode;   ///< rgb, rgba, or AOV names separated by commas
+    SourceLoc loc;
+};
+
+struct RenderOptions {
+    int pixel_samples_x = 2, pixel_samples_y = 2;  ///< PixelSamples
+    PixelFilter filter;                            ///< PixelFilter (RISpec default gaussian 2 2)
+    float exposure_gain = 1.0f, exposure_gamma = 1.0f;
+    int bucket_width = 16, bucket_height = 16;     ///< Option "limits" "bucketsize"
+    int grid_size = 256;                           ///< Option "limits" "gridsize"
+    int max_eye_splits = 10;                       ///< Option "limits" "eyesplits"
+    uint64_t seed = 0;                             ///< Option "tress" "int seed" / --seed
+    std::string strategy = "mis";                  ///< Option "tress" "string strategy"
+    int light_samples_override = 0;                ///< --light-samples (0: the attributes')
+    std::vector<std::string> aovs;                 ///< AOV names requested (--aov, DisplayChannel)
+};
+
+struct Scene {
+    CameraDesc camera_desc;
+    std::unique_ptr<Camera> camera;
+    RenderOptions options;
+    std::vector<std::unique_ptr<Primitive>> primitives;
+    std::vector<std::unique_ptr<Light>> lights;
+    /// The environment light seen by camera rays that hit nothing, if any (owned by `lights`).
+    const Light* background = nullptr;
+    std::vector<DisplayDesc> displays;
+    std::string source;  ///< the scene file
+
+    /// Builds the camera from camera_desc; call once the options are final.
+    void freeze() { camera = std::make_unique<Camera>(camera_desc); }
+};
+
+}  // namespace tress

@@ -1,0 +1,294 @@
+// The geometry requests of the scene builder: primitive variables to render space, and one
+// factory call per RIB primitive (curves.h, quadrics.h, polygons.h, patches.h, subdiv.h).
+#include "reyes/curves.h"
+#include "reyes/patches.h"
+#include "reyes/polygons.h"
+#include "reyes/quadrics.h"
+#include "reyes/rib/primvar_counts.h"
+#include "reyes/scene_builder_state.h"
+#include "reyes/subdiv.h"
+#include "reyes/util/transform.h"
+
+#include <fmt/format.h>
+
+#include <numeric>
+
+namespace tress::detail {
+
+namespace {
+
+Interp interp_of(rib::StorageClass s) {
+    switch (s) {
+        case rib::StorageClass::constant: return Interp::constant;
+        case rib::StorageClass::uniform: return Interp::uniform;
+        case rib::StorageClass::varying: return Interp::varying;
+        case rib::StorageClass::vertex: return Interp::vertex;
+        case rib::StorageClass::facevarying:
+        case rib::StorageClass::facevertex: return Interp::facevarying;
+    }
+    return Interp::constant;
+}
+
+std::vector<int> int_array(const rib::Arg& a) {
+    if (!a.ints.empty()) return a.ints;
+    std::vector<int> out(a.numbers.size());
+    for (size_t i = 0; i < out.size(); ++i) out[i] = static_cast<int>(a.numbers[i]);
+    return out;
+}
+
+}  // namespace
+
+bool SceneBuilder::primvars(const rib::Request& r, PrimvarList& out, bool need_P) {
+    const Mat4f& m = state().ctm;
+    const Mat4f inverse = glm::inverse(m);
+    bool have_Cs = false, have_Os = false, have_P = false;
+    for (const rib::Param& p : r.params.all()) {
+        p.used = true;
+        if (p.decl.type == rib::ValueType::string || p.decl.type == rib::ValueType::matrix) continue;
+        PrimvarData pv;
+        pv.name = p.decl.name == "Pw" ? "P" : p.decl.name;
+        pv.interp = interp_of(p.decl.storage);
+        pv.components = p.decl.floats_per_element();
+        pv.values = p.floats;
+        const size_t n = pv.element_count();
+        switch (p.decl.type) {
+            case rib::ValueType::point:
+                for (size_t i = 0; i < n; ++i) {
+                    const Vec3f q = transform_point(m, pv.vec3(i));
+                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
+                }
+                break;
+            case rib::ValueType::hpoint: {
+                std::vector<float> xyz(3 * n);
+                for (size_t i = 0; i < n; ++i) {
+                    const float w = p.floats[4 * i + 3];
+                    const Vec3f q = transform_point(
+                        m, Vec3f(p.floats[4 * i], p.floats[4 * i + 1], p.floats[4 * i + 2]) / (w != 0.0f ? w : 1.0f));
+                    std::copy(&q.x, &q.x + 3, &xyz[3 * i]);
+                }
+                pv.values = std::move(xyz);
+                pv.components = 3;
+                break;
+            }
+            case rib::ValueType::normal:
+                for (size_t i = 0; i < n; ++i) {
+                    const Vec3f q = transform_normal(inverse, pv.vec3(i));
+                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
+                }
+                break;
+            case rib::ValueType::vector:
+                for (size_t i = 0; i < n; ++i) {
+                    const Vec3f q = transform_vector(m, pv.vec3(i));
+                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
+                }
+                break;
+            default: break;
+        }
+        for (float v : pv.values)
+            if (!std::isfinite(v)) {
+                m_diag.error(p.loc, r.name, fmt::format("\"{}\" has a value that is not finite", p.decl.name));
+                return false;
+            }
+        have_P |= pv.name == "P";
+        have_Cs |= pv.name == "Cs";
+        have_Os |= pv.name == "Os";
+        out.push_back(std::move(pv));
+    }
+    if (need_P && !have_P) {
+        error(r, "the primitive has no \"P\"");
+        return false;
+    }
+    const GraphicsState& s = state();
+    if (!have_Cs) out.push_back({"Cs", Interp::constant, 3, {s.color.x, s.color.y, s.color.z}});
+    if (!have_Os) out.push_back({"Os", Interp::constant, 3, {s.opacity.x, s.opacity.y, s.opacity.z}});
+    return true;
+}
+
+bool SceneBuilder::handle_geometry(const rib::Request& r) {
+    const std::string& n = r.name;
+    const bool known = n == "Curves" || n == "Sphere" || n == "Disk" || n == "Cylinder" ||
+                       n == "Cone" || n == "Paraboloid" || n == "Hyperboloid" || n == "Torus" ||
+                       n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" ||
+                       n == "PointsGeneralPolygons" || n == "Patch" || n == "SubdivisionMesh";
+    if (!known) return false;
+    for (const rib::Param& p : r.params.all()) p.used = true;
+    if (!m_in_world) {
+        error(r, fmt::format("{} outside the world block", n));
+        return true;
+    }
+    const rib::BasisSteps steps{state().ubasis.step, state().vbasis.step};
+    if (!rib::check_primvar_counts(r, steps, m_diag)) return true;
+    if (n == "Curves") add_curves(r);
+    else if (n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" || n == "PointsGeneralPolygons")
+        add_polygons(r);
+    else if (n == "Patch") add_patch(r);
+    else if (n == "SubdivisionMesh") add_subdivision(r);
+    else add_quadric(r);
+    return true;
+}
+
+void SceneBuilder::add_curves(const rib::Request& r) {
+    CurvesDesc d;
+    const std::string& type = r.args[0].string();
+    const std::string& wrap = r.args[2].string();
+    if (type != "linear" && type != "cubic") {
+        error(r, fmt::format("curve type \"{}\" must be \"linear\" or \"cubic\"", type));
+        return;
+    }
+    if (wrap != "periodic" && wrap != "nonperiodic") {
+        error(r, fmt::format("curve wrap \"{}\" must be \"periodic\" or \"nonperiodic\"", wrap));
+        return;
+    }
+    d.cubic = type == "cubic";
+    d.periodic = wrap == "periodic";
+    d.basis = state().vbasis;
+    d.nvertices = int_array(r.args[1]);
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true)) return;
+    // Widths are object-space lengths: scale them by the transform's mean scale factor.
+    const float scale = std::cbrt(std::abs(glm::determinant(Mat3f(state().ctm))));
+    for (PrimvarData& pv : pvs) {
+        if (pv.name == "P") {
+            d.P.resize(pv.element_count());
+            for (size_t i = 0; i < d.P.size(); ++i) d.P[i] = pv.vec3(i);
+        } else if (pv.name == "width" || pv.name == "constantwidth") {
+            if (pv.name == "width" && !d.width.empty() && !d.width_varying) continue;
+            d.width = pv.values;
+            for (float& w : d.width) w *= scale;
+            d.width_varying = pv.interp != Interp::constant && pv.name == "width";
+            if (pv.interp == Interp::uniform || (pv.interp == Interp::vertex && d.cubic)) {
+                error(r, fmt::format("{} \"width\" is not supported on {} curves; use varying",
+                                     pv.interp == Interp::uniform ? "uniform" : "vertex", type));
+                return;
+            }
+        } else if (pv.name == "N") {
+            d.N.resize(pv.element_count());
+            for (size_t i = 0; i < d.N.size(); ++i) d.N[i] = pv.vec3(i);
+        } else {
+            d.primvars.push_back(std::move(pv));
+        }
+    }
+    if (d.width.empty()) d.width = {scale};  // RISpec: default width 1 in object space
+    std::string err;
+    auto data = CurveData::build(d, &err);
+    if (!data) {
+        error(r, err);
+        return;
+    }
+    auto attrs = attributes(r);
+    if (attrs->material->kind == SurfaceKind::hair)
+        for (const PrimvarData& pv : d.primvars)
+            if (is_hair_param(pv.name) && pv.interp != Interp::constant && pv.interp != Interp::uniform)
+                warn_once(r, "hair primvar class " + pv.name,
+                          fmt::format("hair parameter \"{}\" varies along the strand; it is "
+                                      "interpolated per vertex", pv.name));
+    add_primitive(std::make_unique<CurvesPrimitive>(attrs, next_id(), data, 0, data->curve_count()));
+}
+
+void SceneBuilder::add_quadric(const rib::Request& r) {
+    PrimvarList pvs;
+    if (!primvars(r, pvs, false)) return;
+    auto a = [&](int i) { return r.args[i].number(); };
+    const std::string& n = r.name;
+    auto attrs = attributes(r);
+    const Mat4f& m = state().ctm;
+    std::unique_ptr<Primitive> p;
+    if (n == "Sphere") p = make_sphere(attrs, next_id(), m, a(0), a(1), a(2), a(3), pvs);
+    else if (n == "Disk") p = make_disk(attrs, next_id(), m, a(0), a(1), a(2), pvs);
+    else if (n == "Cylinder") p = make_cylinder(attrs, next_id(), m, a(0), a(1), a(2), a(3), pvs);
+    else if (n == "Cone") p = make_cone(attrs, next_id(), m, a(0), a(1), a(2), pvs);
+    else if (n == "Paraboloid") p = make_paraboloid(attrs, next_id(), m, a(0), a(1), a(2), a(3), pvs);
+    else if (n == "Hyperboloid")
+        p = make_hyperboloid(attrs, next_id(), m, Vec3f(a(0), a(1), a(2)), Vec3f(a(3), a(4), a(5)), a(6), pvs);
+    else if (n == "Torus") p = make_torus(attrs, next_id(), m, a(0), a(1), a(2), a(3), a(4), pvs);
+    if (!p) warning(r, fmt::format("{} is empty and is skipped", n));
+    add_area_light_geometry(r);
+    add_primitive(std::move(p));
+}
+
+void SceneBuilder::add_polygons(const rib::Request& r) {
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true)) return;
+    const std::string& n = r.name;
+    std::vector<int> nloops, nverts, indices;
+    const size_t npoints = find_primvar(pvs, "P")->element_count();
+    if (n == "Polygon") {
+        nloops = {1};
+        nverts = {static_cast<int>(npoints)};
+    } else if (n == "GeneralPolygon") {
+        nverts = int_array(r.args[0]);
+        nloops = {static_cast<int>(nverts.size())};
+    } else if (n == "PointsPolygons") {
+        nverts = int_array(r.args[0]);
+        indices = int_array(r.args[1]);
+        nloops.assign(nverts.size(), 1);
+    } else {
+        nloops = int_array(r.args[0]);
+        nverts = int_array(r.args[1]);
+        indices = int_array(r.args[2]);
+    }
+    if (indices.empty()) {
+        indices.resize(std::accumulate(nverts.begin(), nverts.end(), 0));
+        std::iota(indices.begin(), indices.end(), 0);
+    }
+    std::vector<std::unique_ptr<Primitive>> out;
+    std::string err;
+    make_polygons(attributes(r), next_id(), nloops, nverts, indices, pvs, out, &err);
+    if (!err.empty()) error(r, err);
+    add_area_light_geometry(r);
+    for (auto& p : out) add_primitive(std::move(p));
+}
+
+void SceneBuilder::add_patch(const rib::Request& r) {
+    const std::string& type = r.args[0].string();
+    if (type != "bilinear" && type != "bicubic") {
+        error(r, fmt::format("patch type \"{}\" must be \"bilinear\" or \"bicubic\"", type));
+        return;
+    }
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true)) return;
+    std::string err;
+    auto p = make_patch(attributes(r), next_id(), type == "bicubic", state().ubasis, state().vbasis, pvs, &err);
+    if (!p) {
+        error(r, err.empty() ? "the patch is empty" : err);
+        return;
+    }
+    add_area_light_geometry(r);
+    add_primitive(std::move(p));
+}
+
+}  // namespace tress::detail
+
+namespace tress::detail {
+
+void SceneBuilder::add_subdivision(const rib::Request& r) {
+    const std::string& scheme = r.args[0].string();
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true)) return;
+    const std::vector<int> nverts = int_array(r.args[1]);
+    const std::vector<int> indices = int_array(r.args[2]);
+    std::vector<std::unique_ptr<Primitive>> out;
+    std::string err;
+    if (scheme == "bilinear") {
+        make_polygons(attributes(r), next_id(), std::vector<int>(nverts.size(), 1), nverts, indices,
+                      pvs, out, &err);
+    } else {
+        if (scheme != "catmull-clark")
+            warn_once(r, "scheme " + scheme,
+                      fmt::format("subdivision scheme \"{}\" is not supported; using catmull-clark", scheme));
+        SubdivTags tags;
+        std::vector<std::string> warnings;
+        if (r.args.size() >= 7 &&
+            !parse_subdiv_tags(r.args[3].strings, int_array(r.args[4]), int_array(r.args[5]),
+                               r.args[6].numbers, tags, &err, &warnings)) {
+            error(r, err);
+            return;
+        }
+        for (const std::string& w : warnings) warn_once(r, "subdiv tag " + w, w);
+        make_subdivision_mesh(attributes(r), next_id(), nverts, indices, tags, pvs, out, &err);
+    }
+    if (!err.empty()) error(r, err);
+    for (auto& p : out) add_primitive(std::move(p));
+}
+
+}  // namespace tress::detail

@@ -1,0 +1,97 @@
+// The Sadeghi et al. 2010 artist-friendly hair model ("An Artist Friendly Hair Shading System",
+// SIGGRAPH 2010, Sec. 4, Eq. 2-6: lobes R, TT, TRT-g and glints, longitudinal Gaussians M_x(theta_h),
+// azimuthal terms N_x(phi), the 1 / cos^2(theta_d) factor) with the ISHair importance sampler of
+// Ou et al. 2012 ("ISHair: Importance Sampling for Hair Scattering", Sec. 4: truncated Cauchy
+// distributions per lobe, lobe selection by energy). Conventions: shading/bsdf.h. Notes, guards and
+// measured numbers: docs/hair.md. Thread-safety: an instance is immutable after construction and
+// may be shared by const reference; it is normally built per shading point on the stack.
+#pragma once
+
+#include "shading/bsdf.h"
+#include "shading/hair_params.h"
+
+#include <array>
+
+namespace tress {
+
+/// cos^2(theta_d) is clamped below by this before dividing (1 / cos^2 <= 1000), after alHair.
+inline constexpr float k_hair_min_cos2_theta_d = 1e-3f;
+/// Directions within this cosine of the tangent (|theta| > pi/2 - 1e-6) have f = pdf = 0: there
+/// the azimuth is undefined and the solid-angle pdf diverges. The cap has solid angle 3e-12 sr.
+inline constexpr float k_hair_min_cos_theta = 1e-6f;
+/// A lobe with non-zero energy is selected with at least this probability (then renormalised), so
+/// its pdf never underflows where its f is non-zero. sample() and pdf() share the values.
+inline constexpr float k_hair_min_lobe_probability = 1e-4f;
+/// Glint azimuths are sampled on |phi| in [0, pi/2] (ISHair Sec. 4.3); the glint pdf is 0 beyond.
+inline constexpr float k_hair_glint_phi_max = k_pi_over_2;
+
+/// A direction in the hair frame of one shading point: theta_i and the relative azimuth phi.
+struct HairAngles {
+    float theta_i = 0.0f;  ///< radians, [-pi/2, pi/2]
+    float phi = 0.0f;      ///< radians, phi_r - phi_i wrapped to (-pi, pi]
+};
+
+class SadeghiHair {
+public:
+    /// Per-shading-point set-up: resolved params, unit tangent (root to tip), unit wo (towards the
+    /// viewer). Everything that depends only on wo and the parameters is computed here.
+    SadeghiHair(const HairParams& params, const Vec3f& tangent, const Vec3f& wo);
+    /// The canonical frame used by the angle-space tools: tangent +z, wo = (cos, 0, sin)(theta_r).
+    static SadeghiHair from_theta_r(const HairParams& params, float theta_r);
+
+    struct Eval {
+        Color3f f{0.0f};                               ///< sum of the lobes, no cosine
+        std::array<Color3f, k_hair_lobe_count> lobes{}; ///< per lobe, in HairLobe order
+        float pdf = 0.0f;                              ///< ISHair mixture pdf per solid angle
+        float cos_term = 0.0f;                         ///< cos(theta_i)
+    };
+    /// f = sum of lobes (no cosine), mixture pdf, cos(theta_i). wi: unit, towards the light.
+    Eval eval(const Vec3f& wi) const;
+    /// The ISHair mixture pdf per unit solid angle, sum_k P_k p_k(wi).
+    float pdf(const Vec3f& wi) const;
+    /// One lobe's own normalised sampling density per solid angle (not weighted by P_k).
+    float lobe_pdf(HairLobe lobe, const Vec3f& wi) const;
+    /// Draws wi: u.x selects the lobe and, remapped, is the longitudinal number; u.y the azimuthal
+    /// one. f and pdf are re-evaluated at the final direction (they equal eval(wi) exactly).
+    BsdfSample sample(Vec2f u) const;
+    /// Probability P_k with which sample() picks the lobe (0 for a lobe without energy).
+    float lobe_probability(HairLobe lobe) const { return m_prob[static_cast<int>(lobe)]; }
+    /// All lobes zero: eval is 0, pdf 0, sample invalid. The caller should skip the point.
+    bool is_black() const { return m_active_count == 0; }
+
+    // Angle space, with theta_r fixed by the constructor.
+    float theta_r() const { return m_theta_r; }
+    /// The direction wi with the given theta_i and relative azimuth phi (radians).
+    Vec3f direction(float theta_i, float phi) const;
+    /// theta_i and relative phi of a unit direction.
+    HairAngles angles(const Vec3f& wi) const;
+    /// eval() at (theta_i, phi) without going through a direction (theta_i clamped to +-pi/2).
+    Eval eval_angles(float theta_i, float phi) const;
+
+private:
+    /// What every evaluation needs about wi, computed once.
+    struct Local {
+        float sin_theta, cos_theta, theta_i;
+        float abs_phi, cos_half_phi;
+    };
+    Local local(const Vec3f& wi) const;
+    Local local_angles(float theta_i, float phi) const;
+    Eval evaluate(const Local& l) const;
+    float lobe_density(int lobe, const Local& l, float theta_h) const;
+
+    HairParams m_p;
+    Vec3f m_u, m_v, m_w;  ///< tangent; frame of the normal plane, wo's azimuth along m_v
+    float m_theta_r = 0.0f, m_sin_theta_r = 0.0f, m_cos_theta_r = 1.0f;
+    std::array<Color3f, k_hair_lobe_count> m_colour{};  ///< I_R, I_TT, I_TRT, I_TRT I_g
+    std::array<float, k_hair_lobe_count> m_alpha{}, m_beta{}, m_inv_two_beta2{};
+    std::array<double, k_hair_lobe_count> m_a{}, m_b{};  ///< truncated Cauchy bounds A, B
+    std::array<float, k_hair_lobe_count> m_theta_norm{};  ///< beta / (2 (A - B))
+    std::array<float, k_hair_lobe_count> m_prob{}, m_cdf{};  ///< P_k and upper CDF bounds
+    std::array<bool, k_hair_lobe_count> m_active{};
+    int m_active_count = 0;
+    float m_inv_two_gamma_tt2 = 0.0f, m_inv_two_gamma_g2 = 0.0f;
+    float m_c_tt = 0.0f, m_tt_norm = 0.0f;  ///< 2 atan(pi / gamma_TT), gamma_TT / C_TT
+    float m_c_g = 0.0f, m_d_g = 0.0f, m_g_norm = 0.0f;  ///< C_g, D_g, gamma_g / (2 (C_g - D_g))
+};
+
+}  // namespace tress

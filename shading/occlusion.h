@@ -1,0 +1,144 @@
+// Shadow-ray occlusion: one Embree 3 scene of every shadow-casting primitive, queried for the
+// transmittance of segments (single rays or batches). Hair is traced as Embree curves: flat
+// (ray-facing) cubic Bezier ribbons, which occlude like a cylinder of the same diameter from any
+// light, or normal-oriented ribbons when the RIB gave N (Woop et al., "Exploiting Local
+// Orientation Similarity for Efficient Ray Traversal of Hair and Fur", HPG 2014, is the BVH
+// underneath). Surfaces are tessellated triangles with a known chord-error bound, full spheres
+// are exact. Semi-transparent occluders attenuate through an occlusion filter that multiplies
+// (1 - opacity) once per primitive (Embree may report a primitive twice) and opaque hits stop the
+// traversal. Self-intersection is handled per ray (make_shadow_ray): the origin is offset by a
+// float-rounding term scaled to |p|, hair rays start two fibre radii out, and a ray may name the
+// occluder element it leaves (skip key), whose hits are ignored (curves) or ignored only within
+// the tessellation error of the origin (surfaces). docs/occlusion.md has the rules and numbers.
+// The input format (OccluderSet) is plain data: shading/ never sees reyes/ primitives.
+#pragma once
+
+#include "reyes/util/math.h"
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tress {
+
+/// Every shadow-casting primitive of a frame in render (= camera) space, filled by the pipeline
+/// (Primitive::add_occluders) and then built into an OcclusionScene.
+struct OccluderSet {
+    /// Cubic Bezier hair segments: 4 consecutive control points per segment (x, y, z, radius);
+    /// radius = width / 2 in render units. `normals` is empty (flat, ray-facing ribbons) or holds
+    /// one normal per control point (normal-oriented ribbons). `opacity` is empty (opaque), one
+    /// value for all segments, or one per segment. The occluder key of segment s is
+    /// occluder_key(id, first_segment + s).
+    struct Curves {
+        std::vector<Vec4f> cvs;
+        std::vector<Vec3f> normals;
+        std::vector<Color3f> opacity;
+        uint64_t id = 0;
+        uint32_t first_segment = 0;
+        size_t segment_count() const { return cvs.size() / 4; }
+    };
+    /// An indexed triangle mesh (3 indices per triangle). `max_error` bounds the distance between
+    /// the true surface and its triangles (0 for exact planar input), render units. Key: id.
+    struct Mesh {
+        std::vector<Vec3f> positions;
+        std::vector<uint32_t> indices;
+        Color3f opacity{1.0f};
+        float max_error = 0.0f;
+        uint64_t id = 0;
+    };
+    /// An exact sphere. Key: id.
+    struct Sphere {
+        Vec3f centre{0.0f};
+        float radius = 1.0f;
+        Color3f opacity{1.0f};
+        uint64_t id = 0;
+    };
+
+    std::vector<Curves> curves;
+    std::vector<Mesh> meshes;
+    std::vector<Sphere> spheres;
+
+    /// True when no geometry was added (nothing can cast a shadow).
+    bool empty() const;
+    /// Totals by kind.
+    size_t curve_segment_count() const;
+    size_t triangle_count() const;
+};
+
+/// The key of element `element` (a curve segment) of occluder `id`, as a ShadowRay's skip_key.
+uint64_t occluder_key(uint64_t id, uint32_t element);
+
+/// One shadow segment: origin + t * dir for t in (tnear, tfar); dir is unit length, render space.
+/// tfar may be +infinity (distant and environment lights). A ray with has_skip set ignores hits
+/// on the occluder element whose key is skip_key (see make_shadow_ray).
+struct ShadowRay {
+    Vec3f origin{0.0f};
+    float tnear = 0.0f;
+    Vec3f dir{0.0f, 0.0f, 1.0f};
+    float tfar = k_infinity;
+    uint64_t skip_key = 0;
+    bool has_skip = false;
+};
+
+/// A shadow ray from shading point `p` (render space) toward unit direction `wi`, reaching a
+/// light at `distance` (render units; +infinity for distant lights). Pass `hair_width` > 0 for a
+/// hair vertex (tnear becomes two fibre radii, Embree's own rule for flat curves) or a non-zero
+/// `surface_normal` for a surface vertex (the origin moves off the surface, to the side wi
+/// leaves from, by the float rounding scale 1e-5 max|p|). tfar stops short of the light by
+/// 1e-4 distance plus that rounding scale at the light, so the emitter is never hit. `skip_key`
+/// names the occluder element the point lies on (occluder_key of its curve segment, or the mesh
+/// or sphere id), or nothing.
+ShadowRay make_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance, float hair_width,
+                          const Vec3f& surface_normal, std::optional<uint64_t> skip_key);
+
+/// Sets flush-to-zero and denormals-are-zero for the calling thread (Embree's performance
+/// recommendation; denormal maths also slows shading). Call once at the start of every render
+/// thread's task (e.g. each bucket task); the queries below set it for themselves regardless.
+void enable_flush_to_zero();
+
+/// Whether a batch comes from one grid toward one light sample (coherent) or not.
+enum class RayCoherence { incoherent, coherent };
+
+/// The Embree scene of an OccluderSet. Thread-safety: immutable after build(); every query may
+/// run concurrently from any thread.
+class OcclusionScene {
+public:
+    ~OcclusionScene();
+    OcclusionScene(const OcclusionScene&) = delete;
+    OcclusionScene& operator=(const OcclusionScene&) = delete;
+
+    /// Builds one Embree scene (in parallel, on TBB) from the set. Returns nullptr without an
+    /// error when the set is empty, and nullptr with *error set (and logged) when Embree fails.
+    static std::unique_ptr<OcclusionScene> build(const OccluderSet& set, std::string* error);
+
+    /// Transmittance along the ray: 0 when an opaque occluder is hit, the product of
+    /// (1 - opacity) over semi-transparent hits (each primitive counted once), 1 when nothing is
+    /// hit. A ray with non-finite values, a zero direction or tnear >= tfar tests nothing (1).
+    Color3f transmittance(const ShadowRay& ray) const;
+    /// The same for origin + t dir, t in (tnear, tfar), without a skip key.
+    Color3f transmittance(const Vec3f& origin, const Vec3f& dir, float tnear, float tfar) const;
+    /// A batch: results[i] = transmittance(rays[i]), traced as one Embree stream
+    /// (rtcOccluded1M); coherence picks Embree's traversal flag.
+    void transmittance(const ShadowRay* rays, int count, Color3f* results,
+                       RayCoherence coherence = RayCoherence::incoherent) const;
+    /// The batch traced one rtcOccluded1 call at a time (the reference the benchmark compares).
+    void transmittance_single(const ShadowRay* rays, int count, Color3f* results) const;
+    /// The batch traced as 8-wide packets (rtcOccluded8), kept for the benchmark.
+    void transmittance_packets(const ShadowRay* rays, int count, Color3f* results,
+                               RayCoherence coherence) const;
+
+    /// Render-space bound of all occluders.
+    Vec3f bound_min() const { return m_bound_min; }
+    Vec3f bound_max() const { return m_bound_max; }
+
+    struct Impl;
+
+private:
+    OcclusionScene();
+    std::unique_ptr<Impl> m_impl;
+    Vec3f m_bound_min{k_infinity}, m_bound_max{-k_infinity};
+};
+
+}  // namespace tress

@@ -1,0 +1,117 @@
+// Cost of the Sadeghi/ISHair hair BSDF per call: per-vertex set-up (constructor), eval, pdf,
+// sample (which includes f and the mixture pdf at the sampled direction), the uniform baseline,
+// and set-up amortised over a typical 16 samples per vertex. Inputs are precomputed random
+// directions and numbers so the loop measures the model, not the generator.
+#include "reyes/util/hash.h"
+#include "reyes/util/sampling.h"
+#include "shading/hair_sadeghi.h"
+#include "shading/uniform_sphere.h"
+
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+namespace tress {
+namespace {
+
+constexpr size_t k_count = 4096;  // a power of two
+
+struct Inputs {
+    HairParams params = resolve(HairArtistParams{});
+    std::vector<Vec3f> tangents, wos, wis;
+    std::vector<Vec2f> us;
+    Inputs() {
+        Pcg32 rng(1);
+        auto u2 = [&] { return Vec2f(rng.next_float(), rng.next_float()); };
+        for (size_t i = 0; i < k_count; ++i) {
+            tangents.push_back(sample_uniform_sphere(u2()));
+            wos.push_back(sample_uniform_sphere(u2()));
+            wis.push_back(sample_uniform_sphere(u2()));
+            us.push_back(u2());
+        }
+    }
+};
+
+const Inputs& inputs() {
+    static const Inputs in;
+    return in;
+}
+
+void bm_setup(benchmark::State& state) {
+    const Inputs& in = inputs();
+    size_t i = 0;
+    for (auto _ : state) {
+        const SadeghiHair hair(in.params, in.tangents[i], in.wos[i]);
+        benchmark::DoNotOptimize(hair);
+        i = (i + 1) & (k_count - 1);
+    }
+}
+
+void bm_eval(benchmark::State& state) {
+    const Inputs& in = inputs();
+    const SadeghiHair hair(in.params, in.tangents[0], in.wos[0]);
+    size_t i = 0;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(hair.eval(in.wis[i]));
+        i = (i + 1) & (k_count - 1);
+    }
+}
+
+void bm_pdf(benchmark::State& state) {
+    const Inputs& in = inputs();
+    const SadeghiHair hair(in.params, in.tangents[0], in.wos[0]);
+    size_t i = 0;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(hair.pdf(in.wis[i]));
+        i = (i + 1) & (k_count - 1);
+    }
+}
+
+void bm_sample(benchmark::State& state) {
+    const Inputs& in = inputs();
+    const SadeghiHair hair(in.params, in.tangents[0], in.wos[0]);
+    size_t i = 0;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(hair.sample(in.us[i]));
+        i = (i + 1) & (k_count - 1);
+    }
+}
+
+void bm_sample_uniform(benchmark::State& state) {
+    const Inputs& in = inputs();
+    const SadeghiHair hair(in.params, in.tangents[0], in.wos[0]);
+    const UniformSphereHair uniform(hair);
+    size_t i = 0;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(uniform.sample(in.us[i]));
+        i = (i + 1) & (k_count - 1);
+    }
+}
+
+/// One vertex: set-up, then state.range(0) ISHair samples; reported per sample.
+void bm_vertex_amortised(benchmark::State& state) {
+    const Inputs& in = inputs();
+    const int n = static_cast<int>(state.range(0));
+    size_t i = 0, j = 0;
+    for (auto _ : state) {
+        const SadeghiHair hair(in.params, in.tangents[i], in.wos[i]);
+        for (int s = 0; s < n; ++s) {
+            benchmark::DoNotOptimize(hair.sample(in.us[j]));
+            j = (j + 1) & (k_count - 1);
+        }
+        i = (i + 1) & (k_count - 1);
+    }
+    state.SetItemsProcessed(state.iterations() * n);
+}
+
+BENCHMARK(bm_setup);
+BENCHMARK(bm_eval);
+BENCHMARK(bm_pdf);
+BENCHMARK(bm_sample);
+BENCHMARK(bm_sample_uniform);
+BENCHMARK(bm_vertex_amortised)->Arg(1)->Arg(16)->Arg(64);
+
+}  // namespace
+}  // namespace tress
+
+BENCHMARK_MAIN();

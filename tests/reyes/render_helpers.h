@@ -1,0 +1,41 @@
+// Test helpers: render a RIB string straight to an Image.
+#pragma once
+
+#include "reyes/image.h"
+#include "reyes/render.h"
+#include "reyes/scene_builder.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace tress::test {
+
+inline Image render_rib(const std::string& rib, int threads = 1, SceneOverrides overrides = {}) {
+    Diagnostics diag;
+    diag.set_print(false);
+    Scene scene;
+    const bool ok = load_scene_string(rib, "test.rib", overrides, diag, scene);
+    EXPECT_TRUE(ok) << (diag.all().empty() ? std::string("?") : diag.all().front().str());
+    RenderSettings settings;
+    settings.threads = threads;
+    return render(scene, settings);
+}
+
+/// Sum over pixels of channel c (e.g. alpha = coverage in pixels).
+inline double channel_sum(const Image& image, int c) {
+    double sum = 0.0;
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x) sum += image.at(x, y, c);
+    return sum;
+}
+
+/// An orthographic camera looking down +z at the square [-1,1]^2 on a res x res image.
+inline std::string ortho_header(int res, int samples, const std::string& filter = "box 1 1") {
+    return "Format " + std::to_string(res) + " " + std::to_string(res) +
+           " 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples " +
+           std::to_string(samples) + " " + std::to_string(samples) + "\nPixelFilter \"" +
+           filter.substr(0, filter.find(' ')) + "\" " + filter.substr(filter.find(' ') + 1) + "\n";
+}
+
+}  // namespace tress::test

@@ -1,0 +1,191 @@
+// ReadArchive: relative paths, searchpath lists ('&' previous, '@' default), gzip archives,
+// inline archives (ArchiveBegin/End), missing files, self and mutual recursion and the depth
+// limit, and errors inside an archive located in that archive's file.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "rib_test_util.h"
+
+namespace tress::rib {
+namespace {
+
+using test::Recorder;
+
+std::string archive(const std::string& name) {
+    return test::data_path("archive/" + name);
+}
+
+TEST(RibArchive, RelativeToTheIncludingFileAtEveryLevel) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    ASSERT_TRUE(reader.read_file(archive("main.rib"), rec))
+        << testing::PrintToString(test::messages(d));
+    EXPECT_EQ(rec.names(), (std::vector<std::string>{"WorldBegin", "Translate", "Sphere", "Disk",
+                                                     "Sphere", "WorldEnd"}));
+    // Locations name the archive the request came from.
+    EXPECT_EQ(*rec.requests[3].loc.file, archive("sub/leaf.rib"));
+    EXPECT_EQ(rec.requests[3].loc.line, 2);
+    EXPECT_EQ(*rec.requests[4].loc.file, archive("main.rib"));
+}
+
+TEST(RibArchive, SearchpathWithPreviousAndDefault) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    EXPECT_FALSE(reader.read_file(archive("searchpath.rib"), rec));
+    EXPECT_EQ(rec.names(),
+              (std::vector<std::string>{"Option", "Cone", "Option", "Sphere", "Disk"}));
+    EXPECT_EQ(
+        test::messages(d),
+        std::vector<std::string>{archive("searchpath.rib") +
+                                 ":3:13: error: cannot find archive \"leaf.rib\" [ReadArchive]"});
+    // The lists: relative entries anchored at the RIB file, '@' = the default ".".
+    EXPECT_EQ(reader.search_paths().list("archive"),
+              (std::vector<std::string>{archive("sub"), "."}));
+    // Textures resolve through their own list, relative to the file that names them.
+    const SourceLoc from = rec.requests[0].loc;
+    EXPECT_EQ(reader.resolve_path("hair.tex", from, "texture"), archive("tex/hair.tex"));
+    EXPECT_EQ(reader.resolve_path("tex/hair.tex", from, "texture"), archive("tex/hair.tex"));
+    EXPECT_EQ(reader.resolve_path("nothing.tex", from, "texture"), "");
+    EXPECT_EQ(reader.resolve_path(archive("tex/hair.tex"), {}, "texture"), archive("tex/hair.tex"));
+}
+
+TEST(RibArchive, SearchpathSplitsOnColonsAndExpandsAmpersand) {
+    SearchPaths paths;
+    paths.set("archive", "/a:b", "/base");
+    EXPECT_EQ(paths.list("archive"), (std::vector<std::string>{"/a", "/base/b"}));
+    paths.set("archive", "/c:&:@", "/base");
+    EXPECT_EQ(paths.list("archive"), (std::vector<std::string>{"/c", "/a", "/base/b", "."}));
+    EXPECT_EQ(paths.list("shader"), std::vector<std::string>{"."});
+}
+
+TEST(RibArchive, GzipArchive) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    ASSERT_TRUE(reader.read_file(archive("gz.rib"), rec))
+        << testing::PrintToString(test::messages(d));
+    ASSERT_EQ(rec.names(), std::vector<std::string>{"Sphere"});
+    EXPECT_EQ(rec.requests[0].args[0].number(), 2.0f);
+}
+
+TEST(RibArchive, MissingArchiveIsALocatedErrorAndReadingGoesOn) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    EXPECT_FALSE(reader.read_file(archive("missing.rib"), rec));
+    EXPECT_EQ(rec.names(), (std::vector<std::string>{"WorldBegin", "Sphere", "WorldEnd"}));
+    EXPECT_EQ(test::messages(d),
+              std::vector<std::string>{
+                  archive("missing.rib") +
+                  ":2:15: error: cannot find archive \"nowhere.rib\" [ReadArchive]"});
+}
+
+TEST(RibArchive, MissingTopLevelFile) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    EXPECT_FALSE(reader.read_file("/nonexistent/scene.rib", rec));
+    EXPECT_EQ(test::messages(d), std::vector<std::string>{
+                                     "<unknown>: error: cannot read \"/nonexistent/scene.rib\": No "
+                                     "such file or directory"});
+}
+
+TEST(RibArchive, SelfAndMutualRecursionAreStopped) {
+    {
+        test::Quiet d;
+        Reader reader(d);
+        Recorder rec;
+        EXPECT_FALSE(reader.read_file(archive("self.rib"), rec));
+        EXPECT_EQ(rec.names(), std::vector<std::string>{"Sphere"});
+        EXPECT_EQ(test::messages(d),
+                  std::vector<std::string>{archive("self.rib") +
+                                           ":2:13: error: archive \"self.rib\" reads itself "
+                                           "[ReadArchive]"});
+    }
+    {
+        test::Quiet d;
+        Reader reader(d);
+        Recorder rec;
+        EXPECT_FALSE(reader.read_file(archive("loop_a.rib"), rec));
+        EXPECT_EQ(rec.names(), (std::vector<std::string>{"Disk", "Cone"}));
+        EXPECT_EQ(test::messages(d),
+                  std::vector<std::string>{archive("loop_b.rib") +
+                                           ":2:13: error: archive \"loop_a.rib\" reads itself "
+                                           "[ReadArchive]"});
+    }
+}
+
+TEST(RibArchive, DepthLimit) {
+    // A chain of distinct files c0 -> c1 -> ... -> c5, read with a limit of 3 levels.
+    const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) / "tress_rib_chain";
+    std::filesystem::create_directories(dir);
+    for (int i = 0; i <= 5; ++i) {
+        FILE* f = std::fopen((dir / fmt::format("c{}.rib", i)).c_str(), "wb");
+        std::fprintf(f, "Sphere %d -1 1 360\nReadArchive \"c%d.rib\"\n", i + 1, i + 1);
+        std::fclose(f);
+    }
+    test::Quiet d;
+    Reader reader(d);
+    reader.set_max_archive_depth(3);
+    Recorder rec;
+    EXPECT_FALSE(reader.read_file((dir / "c0.rib").string(), rec));
+    EXPECT_EQ(rec.requests.size(), 4u);  // c0 and three nested levels
+    EXPECT_EQ(test::messages(d),
+              std::vector<std::string>{(dir / "c3.rib").string() +
+                                       ":2:1: error: archives nested deeper than 3 levels "
+                                       "(\"c4.rib\") [ReadArchive]"});
+}
+
+TEST(RibArchive, ErrorsInsideAnArchiveNameItsFile) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    EXPECT_FALSE(reader.read_file(archive("bad_inside.rib"), rec));
+    EXPECT_EQ(rec.names(), (std::vector<std::string>{"Cone", "Disk"}));
+    EXPECT_EQ(test::messages(d),
+              std::vector<std::string>{archive("sub/broken.rib") +
+                                       ":1:1: error: too few arguments: expected 4 (radius zmin "
+                                       "zmax thetamax), found 3 [Sphere]"});
+}
+
+TEST(RibArchive, InlineArchivesAreRecordedAndReplayed) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    ASSERT_TRUE(
+        reader.read_string("ArchiveBegin \"leaf\"\n"
+                           "  Sphere 1 -1 1 360\n"
+                           "  ArchiveBegin \"inner\" Disk 0 1 360 ArchiveEnd\n"
+                           "ArchiveEnd\n"
+                           "WorldBegin ReadArchive \"leaf\" ReadArchive \"leaf\" WorldEnd\n",
+                           "inline.rib", rec))
+        << testing::PrintToString(test::messages(d));
+    // The nested ArchiveBegin/End are part of leaf's body: replaying leaf defines inner.
+    EXPECT_EQ(rec.names(),
+              (std::vector<std::string>{"WorldBegin", "Sphere", "Sphere", "WorldEnd"}));
+    EXPECT_EQ(rec.requests[1].loc.line, 2);
+}
+
+TEST(RibArchive, InlineArchiveErrors) {
+    test::Quiet d;
+    Reader reader(d);
+    Recorder rec;
+    EXPECT_FALSE(
+        reader.read_string("ArchiveEnd\nArchiveBegin \"a\" ReadArchive \"a\" ArchiveEnd\n"
+                           "ReadArchive \"a\"\nArchiveBegin \"open\"\nSphere 1 -1 1 360\n",
+                           "inl.rib", rec));
+    EXPECT_TRUE(rec.requests.empty());
+    EXPECT_EQ(test::messages(d),
+              (std::vector<std::string>{
+                  "inl.rib:1:1: error: ArchiveEnd without a matching ArchiveBegin [ArchiveEnd]",
+                  "inl.rib:2:30: error: archive \"a\" reads itself [ReadArchive]",
+                  "inl.rib:4:1: error: archive \"open\" is never closed by ArchiveEnd "
+                  "[ArchiveBegin]"}));
+}
+
+}  // namespace
+}  // namespace tress::rib

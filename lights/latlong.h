@@ -21,10 +21,13 @@ namespace tress {
 
 /// Direction (light space) for lat-long coordinates u in [0,1) and cos(theta) in [-1,1].
 inline Vec3f latlong_direction(double u, double cos_theta) {
-    const double sin_theta = std::sqrt(std::max(0.0, (1.0 - cos_theta) * (1.0 + cos_theta)));
-    const double phi = 2.0 * 3.14159265358979323846 * u;
-    return Vec3f(static_cast<float>(sin_theta * std::cos(phi)),
-                 static_cast<float>(-sin_theta * std::sin(phi)), static_cast<float>(cos_theta));
+    // theta in double (the pole rows of a large map are thinner than float's resolution of
+    // cos theta near 1); phi needs only float.
+    const float sin_theta =
+        static_cast<float>(std::sqrt(std::max(0.0, (1.0 - cos_theta) * (1.0 + cos_theta))));
+    const float phi = k_two_pi * static_cast<float>(u);
+    return Vec3f(sin_theta * std::cos(phi), -sin_theta * std::sin(phi),
+                 static_cast<float>(cos_theta));
 }
 
 /// The texel grid of a width x height lat-long map.

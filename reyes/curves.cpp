@@ -2,6 +2,7 @@
 
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
+#include "shading/occlusion.h"
 
 #include <fmt/format.h>
 
@@ -246,19 +247,20 @@ void CurvesPrimitive::split(const DiceContext&, std::vector<std::unique_ptr<Prim
         for (int s = 0; s < m_data->segment_count(c); ++s) {
             const uint64_t seg_id = hash_combine({id(), uint64_t(c), uint64_t(s)});
             out.push_back(std::make_unique<CurveSegment>(shared_attributes(), seg_id, m_data, c,
-                                                         m_data->first_segment(c) + s, 0.0f, 1.0f));
+                                                         m_data->first_segment(c) + s, 0.0f, 1.0f, id()));
         }
 }
 
 CurveSegment::CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
                            std::shared_ptr<const CurveData> data, int curve, int segment, float t0,
-                           float t1)
+                           float t1, uint64_t request_id)
     : Primitive(std::move(attributes), id),
       m_data(std::move(data)),
       m_curve(curve),
       m_segment(segment),
       m_t0(t0),
-      m_t1(t1) {}
+      m_t1(t1),
+      m_request_id(request_id) {}
 
 void CurveSegment::sub_controls(float* out) const {
     bezier_subrange(m_data->controls(m_segment), out, m_data->stride(), m_t0, m_t1);
@@ -306,9 +308,9 @@ std::optional<Vec2i> CurveSegment::dice_rate(const DiceContext& ctx) const {
 void CurveSegment::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
     const float tm = 0.5f * (m_t0 + m_t1);
     out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(0), m_data, m_curve,
-                                                 m_segment, m_t0, tm));
+                                                 m_segment, m_t0, tm, m_request_id));
     out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(1), m_data, m_curve,
-                                                 m_segment, tm, m_t1));
+                                                 m_segment, tm, m_t1, m_request_id));
 }
 
 void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {
@@ -321,6 +323,8 @@ void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {
     grid.attributes = &attributes();
     grid.primitive_id = id();
     grid.grid_id = id();
+    grid.occluder_key = occluder_key(m_request_id, static_cast<uint32_t>(m_segment));
+    grid.has_occluder_key = true;
     grid.primvars.clear();
     for (const CurveData::Extra& e : d.extras)
         grid.primvars.push_back({e.name, e.components, std::vector<float>(size_t(nu) * nv * e.components)});

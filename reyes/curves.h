@@ -83,8 +83,10 @@ private:
 /// A piece [t0, t1] of one cubic Bezier segment: the leaf that dices into a ribbon.
 class CurveSegment : public Primitive {
 public:
+    /// `request_id` is the id of the CurvesPrimitive of the whole request (occluder keys).
     CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
-                 std::shared_ptr<const CurveData> data, int curve, int segment, float t0, float t1);
+                 std::shared_ptr<const CurveData> data, int curve, int segment, float t0, float t1,
+                 uint64_t request_id = 0);
     Bounds3f bound() const override;
     std::optional<Vec2i> dice_rate(const DiceContext& ctx) const override;
     void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
@@ -97,6 +99,7 @@ private:
     std::shared_ptr<const CurveData> m_data;
     int m_curve, m_segment;
     float m_t0, m_t1;
+    uint64_t m_request_id;
 };
 
 }  // namespace tress

@@ -32,6 +32,9 @@ struct Grid {
     const Attributes* attributes = nullptr;
     uint64_t primitive_id = 0;          ///< stable id of the primitive the grid came from
     uint64_t grid_id = 0;               ///< stable id of this grid (from the split path)
+    /// The occluder element the grid lies on (shadow rays skip it), when there is one.
+    uint64_t occluder_key = 0;
+    bool has_occluder_key = false;
 
     std::vector<Vec3f> P;               ///< position
     std::vector<Vec3f> N;               ///< unit shading normal (surfaces; for hair the ribbon normal)

@@ -39,6 +39,7 @@ const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
 const stats::Counter s_time_hide("time/hide", stats::Kind::time_ns);
 const stats::Counter s_time_filter("time/filter", stats::Kind::time_ns);
 const stats::Counter s_time_buckets("time/buckets (wall)", stats::Kind::time_ns);
+const stats::Counter s_time_occluders("time/occlusion scene", stats::Kind::time_ns);
 
 constexpr int k_max_split_depth = 48;
 
@@ -119,10 +120,29 @@ std::vector<AovSpec> aov_specs(const Scene& scene) {
     std::vector<AovSpec> specs;
     for (const std::string& name : scene.options.aovs) {
         AovSpec spec;
-        if (make_aov_spec(name, spec)) specs.push_back(std::move(spec));
+        if (std::any_of(specs.begin(), specs.end(), [&](const AovSpec& s) { return s.name == name; }))
+            continue;
+        if (make_aov_spec(name, scene.lights, spec)) specs.push_back(std::move(spec));
         else log::warning("unknown AOV \"{}\" ignored", name);
     }
     return specs;
+}
+
+/// The Embree scene of every shadow caster, when some light casts shadows and something casts.
+std::unique_ptr<OcclusionScene> build_occlusion(const Scene& scene, tbb::task_arena& arena) {
+    bool shadows = false;
+    for (int i = 0; i < scene.lights.size(); ++i) shadows |= scene.lights.light(i).casts_shadows();
+    if (!shadows) return nullptr;
+    const stats::ScopedTimer timer(s_time_occluders);
+    OccluderSet set;
+    for (const auto& p : scene.primitives)
+        if (p->attributes().casts_shadows) p->add_occluders(set);
+    if (set.empty()) return nullptr;
+    std::string error;
+    std::unique_ptr<OcclusionScene> occlusion;
+    arena.execute([&] { occlusion = OcclusionScene::build(set, &error); });
+    if (!occlusion) log::error("shadows disabled: {}", error);
+    return occlusion;
 }
 
 }  // namespace
@@ -154,6 +174,21 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     }
     image.allocate(std::max(cx1 - cx0, 0), std::max(cy1 - cy0, 0), channels);
     if (image.width == 0 || image.height == 0) return image;
+    sctx.layout_aovs(scene.lights);
+
+    // Lighting: the occlusion scene and the integrator, only when the scene has lights.
+    std::unique_ptr<OcclusionScene> occlusion;
+    std::unique_ptr<Integrator> integrator;
+    if (!scene.lights.empty()) {
+        occlusion = build_occlusion(scene, arena);
+        IntegratorSettings is;
+        if (auto s = parse_strategy(options.strategy)) is.strategy = *s;
+        else log::warning("unknown strategy \"{}\"; using mis", options.strategy);
+        is.seed = options.seed;
+        is.samples_override = options.light_samples_override;
+        integrator = std::make_unique<Integrator>(scene.lights, occlusion.get(), is);
+        sctx.integrator = integrator.get();
+    }
     const Bounds2f region(Vec2f(std::max(cx0 - pad_x, 0), std::max(cy0 - pad_y, 0)),
                           Vec2f(std::min(cx1 + pad_x, camera.xres()), std::min(cy1 + pad_y, camera.yres())));
 
@@ -210,6 +245,12 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     hs.aov_floats = sctx.aov_floats;
     hs.near_clip = camera.near_clip();
     hs.far_clip = camera.far_clip();
+    if (const EnvironmentLight* env = scene.lights.environment(); env && env->camera_visible()) {
+        // Camera rays that hit nothing see the environment (camera space is render space).
+        hs.background = [env, &camera](Vec2f raster) {
+            return env->radiance(camera.camera_ray_direction(raster));
+        };
+    }
     FilmSettings film;
     film.filter = options.filter;
     film.gain = options.exposure_gain;
@@ -228,6 +269,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         }
     };
     auto render_bucket = [&](int b) {
+        enable_flush_to_zero();
         const int bx = b % nbx, by = b / nbx;
         const int x0 = cx0 + bx * bw, y0 = cy0 + by * bh;
         const int x1 = std::min(x0 + bw, cx1), y1 = std::min(y0 + bh, cy1);

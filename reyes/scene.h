@@ -2,7 +2,8 @@
 // left them. After freeze() nothing changes; buckets share it by const reference.
 #pragma once
 
-#include "lights/light.h"
+#include "lights/light_list.h"
+#include "shading/occlusion.h"
 #include "reyes/camera.h"
 #include "reyes/filter.h"
 #include "reyes/primitive.h"
@@ -39,14 +40,18 @@ struct Scene {
     std::unique_ptr<Camera> camera;
     RenderOptions options;
     std::vector<std::unique_ptr<Primitive>> primitives;
-    std::vector<std::unique_ptr<Light>> lights;
-    /// The environment light seen by camera rays that hit nothing, if any (owned by `lights`).
-    const Light* background = nullptr;
+    /// Lights as the builder declares them; moved into `lights` by freeze().
+    std::vector<std::unique_ptr<Light>> declared_lights;
+    LightList lights;
     std::vector<DisplayDesc> displays;
     std::string source;  ///< the scene file
 
-    /// Builds the camera from camera_desc; call once the options are final.
-    void freeze() { camera = std::make_unique<Camera>(camera_desc); }
+    /// Builds the camera from camera_desc and the light list; call once the options are final.
+    void freeze() {
+        camera = std::make_unique<Camera>(camera_desc);
+        lights = LightList(std::move(declared_lights));
+        declared_lights.clear();
+    }
 };
 
 }  // namespace tress

@@ -1,19 +1,209 @@
 // The light requests of the scene builder: LightSource, AreaLightSource and RenderMan 21+ Light,
-// built with the lights/ factories, and area-light geometry made visible as an emitter.
+// built with the lights/ factories (lights/light_factory.h), and the geometry that makes area
+// lights visible to the camera as emitters. Lights are switched on in the current attribute
+// state when declared; Illuminate switches them by handle.
+#include "lights/light_factory.h"
+#include "reyes/polygons.h"
+#include "reyes/quadrics.h"
 #include "reyes/scene_builder_state.h"
+#include "reyes/util/transform.h"
 
 #include <fmt/format.h>
 
 namespace tress::detail {
 
+namespace {
+
+struct CommonLightParams {
+    float intensity = 1.0f, exposure = 0.0f;
+    Color3f color{1.0f};
+    bool two_sided = false, normalize = false, shadows = true, camera = true;
+};
+
+CommonLightParams read_common(const rib::ParamList& p) {
+    CommonLightParams c;
+    c.intensity = p.get_float("intensity").value_or(1.0f);
+    c.exposure = p.get_float("exposure").value_or(0.0f);
+    if (auto v = p.get_color("lightColor")) c.color = *v;
+    else if (auto w = p.get_color("lightcolor")) c.color = *w;
+    for (const char* n : {"twoSided", "twosided"})
+        if (auto v = p.get_int(n)) c.two_sided = *v != 0;
+    for (const char* n : {"areaNormalize", "normalize"})
+        if (auto v = p.get_int(n)) c.normalize = *v != 0;
+    if (auto v = p.get_int("shadows")) c.shadows = *v != 0;
+    if (auto v = p.get_int("camera")) c.camera = *v != 0;
+    return c;
+}
+
+std::string handle_key(const rib::Arg& a) {
+    return a.is_string() ? a.string() : fmt::format("{}", a.number());
+}
+
+}  // namespace
+
 bool SceneBuilder::handle_light(const rib::Request& r) {
     const std::string& n = r.name;
     if (n != "LightSource" && n != "AreaLightSource" && n != "Light") return false;
-    for (const rib::Param& p : r.params.all()) p.used = true;
-    warn_once(r, "lights pending", "lights are not connected to the renderer yet; ignored");
+    const std::string& shader = r.args[0].string();
+    const std::string handle = r.args.size() > 1 ? handle_key(r.args[1]) : shader;
+    const CommonLightParams c = read_common(r.params);
+    if (n == "AreaLightSource") {
+        if (shader != "arealight")
+            warn_once(r, "arealight " + shader,
+                      fmt::format("area light shader \"{}\" is read as \"arealight\"", shader));
+        auto pending = std::make_shared<PendingAreaLight>();
+        pending->request = r;
+        state().area_light = pending;
+        for (const rib::Param& p : r.params.all()) p.used = true;
+        return true;
+    }
+    std::unique_ptr<Light> light;
+    const Mat4f& ctm = state().ctm;
+    if (shader == "PxrDomeLight" || shader == "envlight") {
+        EnvironmentLightDesc d;
+        const std::optional<std::string> map =
+            r.params.get_string(shader == "envlight" ? "mapname" : "lightColorMap");
+        if (map && !map->empty()) {
+            d.map_path = m_reader.resolve_path(*map, r.loc, "texture");
+            if (d.map_path.empty()) {
+                error(r, fmt::format("environment map \"{}\" not found", *map));
+                return true;
+            }
+        }
+        d.intensity = c.intensity;
+        d.exposure = c.exposure;
+        d.color = c.color;
+        d.render_from_light = ctm;
+        d.camera_visible = c.camera;
+        auto built = make_environment_light(d, &m_diag, r.loc);
+        if (!built) {
+            error(r, built.error);
+            return true;
+        }
+        light = std::move(built.light);
+    } else if (shader == "PxrRectLight" || shader == "PxrDiskLight" || shader == "PxrSphereLight") {
+        AreaLightDesc d;
+        d.shape = shader == "PxrRectLight" ? LightKind::rect
+                  : shader == "PxrDiskLight" ? LightKind::disk
+                                             : LightKind::sphere;
+        d.render_from_light = ctm;
+        d.intensity = c.intensity;
+        d.exposure = c.exposure;
+        d.color = c.color;
+        d.two_sided = c.two_sided;
+        d.normalize = c.normalize;
+        auto built = make_area_light(d);
+        if (!built) {
+            error(r, built.error);
+            return true;
+        }
+        light = std::move(built.light);
+        // Visible to the camera: the emitter's shape with its radiance, casting no shadow.
+        if (c.camera) {
+            auto attrs = attributes(r);
+            auto emitter = std::make_shared<Material>();
+            emitter->kind = SurfaceKind::emitter;
+            emitter->name = shader;
+            float area = 1.0f;
+            const float scale2 = std::abs(glm::determinant(Mat3f(ctm)));
+            if (d.shape == LightKind::rect) area = glm::length(glm::cross(Vec3f(ctm[0]), Vec3f(ctm[1])));
+            else if (d.shape == LightKind::disk) area = k_pi * 0.25f * glm::length(glm::cross(Vec3f(ctm[0]), Vec3f(ctm[1])));
+            else area = k_pi * std::pow(scale2, 2.0f / 3.0f);
+            emitter->emission = c.color * c.intensity * std::exp2(c.exposure) / (c.normalize ? area : 1.0f);
+            auto a = std::make_shared<Attributes>(*attrs);
+            a->material = emitter;
+            a->casts_shadows = false;
+            PrimvarList pvs;
+            if (d.shape == LightKind::rect) {
+                std::vector<float> P;
+                for (Vec3f q : {Vec3f(-0.5f, -0.5f, 0), Vec3f(0.5f, -0.5f, 0), Vec3f(0.5f, 0.5f, 0), Vec3f(-0.5f, 0.5f, 0)}) {
+                    const Vec3f w = transform_point(ctm, q);
+                    P.insert(P.end(), {w.x, w.y, w.z});
+                }
+                pvs.push_back({"P", Interp::vertex, 3, P});
+                std::vector<std::unique_ptr<Primitive>> out;
+                std::string err;
+                make_polygons(a, next_id(), {1}, {4}, {0, 1, 2, 3}, pvs, out, &err);
+                for (auto& p : out) add_primitive(std::move(p));
+            } else if (d.shape == LightKind::disk) {
+                add_primitive(make_disk(a, next_id(), ctm, 0.0f, 0.5f, 360.0f, pvs));
+            } else {
+                add_primitive(make_sphere(a, next_id(), ctm, 0.5f, -0.5f, 0.5f, 360.0f, pvs));
+            }
+        }
+    } else {
+        warn_once(r, "light " + shader,
+                  fmt::format("light \"{}\" is not supported (PxrDomeLight, envlight, PxrRectLight, "
+                              "PxrDiskLight, PxrSphereLight, arealight); ignored", shader));
+        for (const rib::Param& p : r.params.all()) p.used = true;
+        return true;
+    }
+    light->set_name(handle);
+    light->set_casts_shadows(c.shadows);
+    const int index = static_cast<int>(m_scene.declared_lights.size());
+    m_scene.declared_lights.push_back(std::move(light));
+    m_light_handles[handle] = index;
+    // RISpec: a LightSource is switched on in the current attribute state (and off again at its
+    // AttributeEnd). RenderMan 21+ Light requests are global: on for everything in the frame.
+    if (n == "Light")
+        for (GraphicsState& s : m_stack) s.lights.push_back(index);
+    else
+        state().lights.push_back(index);
     return true;
 }
 
-void SceneBuilder::add_area_light_geometry(const rib::Request&) {}
+void SceneBuilder::add_area_light_geometry(const rib::Request& r) {
+    std::shared_ptr<PendingAreaLight> pending = state().area_light;
+    if (!pending) return;
+    const rib::Request& lr = pending->request;
+    const CommonLightParams c = read_common(lr.params);
+    AreaLightDesc d;
+    d.render_from_light = state().ctm;
+    d.intensity = c.intensity;
+    d.exposure = c.exposure;
+    d.color = c.color;
+    d.two_sided = c.two_sided;
+    d.normalize = c.normalize;
+    const std::string& n = r.name;
+    if (n == "Sphere" || n == "Disk") {
+        d.shape = n == "Sphere" ? LightKind::sphere : LightKind::disk;
+        d.radius = r.args[n == "Sphere" ? 0 : 1].number();
+        if (n == "Disk" && r.args[0].number() != 0.0f)
+            d.render_from_light = glm::translate(d.render_from_light, Vec3f(0, 0, r.args[0].number()));
+    } else if (n == "Polygon" || n == "Patch") {
+        const rib::Param* P = r.params.find("P");
+        if (!P || P->floats.size() != 12 || (n == "Patch" && r.args[0].string() != "bilinear")) {
+            error(r, "area light geometry must be a quadrilateral (Polygon or bilinear Patch), a Disk or a Sphere");
+            return;
+        }
+        auto q = [&](int i) { return Vec3f(P->floats[3 * i], P->floats[3 * i + 1], P->floats[3 * i + 2]); };
+        d.shape = LightKind::rect;
+        // A bilinear patch lists its corners (0,0) (1,0) (0,1) (1,1); go around the quad.
+        d.quad = n == "Patch" ? std::array<Vec3f, 4>{q(0), q(1), q(3), q(2)}
+                              : std::array<Vec3f, 4>{q(0), q(1), q(2), q(3)};
+    } else {
+        warn_once(r, "arealight geometry", fmt::format("{} cannot be an area light; it is not emitting", n));
+        return;
+    }
+    auto built = make_area_light(d);
+    if (!built) {
+        m_diag.error(lr.loc, lr.name, built.error);
+        return;
+    }
+    built.light->set_name(lr.args.size() > 1 ? handle_key(lr.args[1]) : "arealight");
+    built.light->set_casts_shadows(c.shadows);
+    const int index = static_cast<int>(m_scene.declared_lights.size());
+    m_scene.declared_lights.push_back(std::move(built.light));
+    m_light_handles[lr.args.size() > 1 ? handle_key(lr.args[1]) : "arealight"] = index;
+    state().lights.push_back(index);
+    // The geometry itself shows the emitted radiance to the camera and casts no shadow.
+    auto emitter = std::make_shared<Material>();
+    emitter->kind = SurfaceKind::emitter;
+    emitter->name = "arealight";
+    emitter->emission = c.color * c.intensity * std::exp2(c.exposure);
+    state().material = emitter;
+    state().casts_shadows = false;
+    state().area_light.reset();  // one emitter per AreaLightSource
+}
 
 }  // namespace tress::detail

@@ -11,26 +11,76 @@ namespace {
 
 const stats::Counter s_shaded_grids("shading/grids shaded");
 const stats::Counter s_shaded_vertices("shading/vertices shaded");
+const stats::Counter s_unlit("shading/lit grids without lights (black)");
 const stats::Counter s_shade_time("time/shading", stats::Kind::time_ns);
 
-void xyz(std::vector<std::string>& c, const std::string& n) {
-    c = {n + ".X", n + ".Y", n + ".Z"};
+std::vector<std::string> rgb(const std::string& n) { return {n + ".R", n + ".G", n + ".B"}; }
+std::vector<std::string> xyz(const std::string& n) { return {n + ".X", n + ".Y", n + ".Z"}; }
+
+const char* const k_lobe_aovs[k_hair_lobe_count] = {"lobe_R", "lobe_TT", "lobe_TRT", "lobe_G"};
+
+/// Per-vertex hair parameters when the grid carries hair primitive variables (e.g. a uniform
+/// phiG per strand); empty when every vertex uses the material's.
+std::vector<HairParams> vertex_hair_params(const Grid& grid, const Material& m) {
+    std::vector<const GridPrimvar*> overrides;
+    for (const GridPrimvar& pv : grid.primvars)
+        if (is_hair_param(pv.name)) overrides.push_back(&pv);
+    if (overrides.empty()) return {};
+    std::vector<HairParams> out(grid.vertex_count());
+    for (int k = 0; k < grid.vertex_count(); ++k) {
+        HairArtistParams a = m.hair;
+        for (const GridPrimvar* pv : overrides)
+            set_hair_param(a, pv->name, std::span<const float>(&pv->values[size_t(k) * pv->components],
+                                                               size_t(pv->components)));
+        out[k] = resolve(a);
+    }
+    return out;
 }
 
 }  // namespace
 
-bool make_aov_spec(const std::string& name, AovSpec& out) {
+bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out) {
     out.name = name;
-    if (name == "P") xyz(out.channels, "P");
-    else if (name == "N") xyz(out.channels, "N");
-    else if (name == "tangent") xyz(out.channels, "tangent");
+    if (name == "P") out.channels = xyz("P");
+    else if (name == "N") out.channels = xyz("N");
+    else if (name == "tangent") out.channels = xyz("tangent");
     else if (name == "u") out.channels = {"u"};
     else if (name == "v") out.channels = {"v"};
     else if (name == "depth") out.channels = {"Z"};
-    else if (name == "gridid") out.channels = {"gridid.R", "gridid.G", "gridid.B"};
-    else if (name == "Cs") out.channels = {"Cs.R", "Cs.G", "Cs.B"};
-    else return false;
+    else if (name == "gridid" || name == "Cs" || name == "diffuse" || name == "unshadowed")
+        out.channels = rgb(name);
+    else if (name == "samples") out.channels = {"samples.light", "samples.bsdf", "samples.rays"};
+    else {
+        for (const char* lobe : k_lobe_aovs)
+            if (name == lobe) {
+                out.channels = rgb(name);
+                return true;
+            }
+        for (int i = 0; i < lights.size(); ++i)
+            if (name == "light_" + lights.light(i).name()) {
+                out.channels = rgb(name);
+                return true;
+            }
+        return false;
+    }
     return true;
+}
+
+void ShadeContext::layout_aovs(const LightList& lights) {
+    lighting = AovLayout{};
+    lighting.stride = aov_floats;
+    lighting.per_light.assign(lights.size(), -1);
+    int offset = 0;
+    for (const AovSpec& a : aovs) {
+        for (int k = 0; k < k_hair_lobe_count; ++k)
+            if (a.name == k_lobe_aovs[k]) lighting.lobe[k] = offset;
+        if (a.name == "diffuse") lighting.diffuse = offset;
+        if (a.name == "unshadowed") lighting.unshadowed = offset;
+        if (a.name == "samples") lighting.samples = offset;
+        for (int i = 0; i < lights.size(); ++i)
+            if (a.name == "light_" + lights.light(i).name()) lighting.per_light[i] = offset;
+        offset += static_cast<int>(a.channels.size());
+    }
 }
 
 size_t ShadedGrid::memory_bytes() const {
@@ -40,7 +90,8 @@ size_t ShadedGrid::memory_bytes() const {
 
 void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     const stats::ScopedTimer timer(s_shade_time);
-    const Camera& camera = *ctx.scene->camera;
+    const Scene& scene = *ctx.scene;
+    const Camera& camera = *scene.camera;
     const int n = grid.vertex_count();
     out.nu = grid.nu;
     out.nv = grid.nv;
@@ -63,20 +114,66 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
 
     const Material& material = *grid.attributes->material;
     switch (material.kind) {
+        case SurfaceKind::constant:
+            for (int k = 0; k < n; ++k) out.Ci[k] = grid.Cs[k];
+            break;
         case SurfaceKind::emitter:
             for (int k = 0; k < n; ++k) out.Ci[k] = material.emission;
             break;
-        default:
-            // Constant shading; lit materials are shaded by the integrator once it is connected.
-            for (int k = 0; k < n; ++k) out.Ci[k] = grid.Cs[k];
+        case SurfaceKind::matte:
+        case SurfaceKind::diffuse:
+        case SurfaceKind::hair: {
+            if (!ctx.integrator) {
+                s_unlit.add();
+                std::fill(out.Ci.begin(), out.Ci.end(), Color3f(0.0f));
+                break;
+            }
+            const bool hair = material.kind == SurfaceKind::hair && grid.kind == GridKind::hair;
+            LitMaterial lit;
+            if (hair) {
+                lit.kind = LitMaterial::Kind::hair;
+                lit.hair = resolve(material.hair);
+            } else {
+                lit.kind = LitMaterial::Kind::lambert;
+                lit.albedo = material.diffuse_color;
+            }
+            std::vector<Vec3f> wo(n);
+            for (int k = 0; k < n; ++k) wo[k] = camera.view_vector(grid.P[k]);
+            const std::vector<HairParams> per_vertex = hair ? vertex_hair_params(grid, material)
+                                                            : std::vector<HairParams>{};
+            std::vector<int> lights;
+            scene.lights.reachable(grid.bound(), lights);
+            const std::vector<int>& on = grid.attributes->lights;
+            lights.erase(std::remove_if(lights.begin(), lights.end(),
+                                        [&](int i) { return std::find(on.begin(), on.end(), i) == on.end(); }),
+                         lights.end());
+            ShadingBatch b;
+            b.count = n;
+            b.P = grid.P.data();
+            b.N = grid.N.data();
+            b.T = hair ? grid.T.data() : nullptr;
+            b.width = hair ? grid.width.data() : nullptr;
+            b.wo = wo.data();
+            // Matte multiplies Kd by the colour; PxrDiffuse's diffuseColor stands alone; hair
+            // takes Cs as a tint of the light that passed through the fibre (TT, TRT).
+            b.tint = material.kind == SurfaceKind::diffuse ? nullptr : grid.Cs.data();
+            b.id = grid.id.data();
+            b.hair = per_vertex.empty() ? nullptr : per_vertex.data();
+            if (hair && grid.has_occluder_key) b.skip_key = grid.occluder_key;
+            b.lights = lights;
+            b.light_samples = grid.attributes->light_samples;
+            b.bsdf_samples = grid.attributes->bsdf_samples;
+            ctx.integrator->shade(lit, b, ctx.lighting, out.Ci.data(),
+                                  ctx.aov_floats ? out.aov.data() : nullptr);
             break;
+        }
     }
 
     // Geometric AOVs.
     int offset = 0;
-    const Color3f grid_colour(float(mix64(grid.grid_id) & 0xff) / 255.0f,
-                              float((mix64(grid.grid_id) >> 8) & 0xff) / 255.0f,
-                              float((mix64(grid.grid_id) >> 16) & 0xff) / 255.0f);
+    const uint64_t h = mix64(grid.grid_id);
+    const Color3f grid_colour(float(h & 0xff) / 255.0f, float((h >> 8) & 0xff) / 255.0f,
+                              float((h >> 16) & 0xff) / 255.0f);
     for (const AovSpec& aov : ctx.aovs) {
         const int comps = static_cast<int>(aov.channels.size());
         for (int k = 0; k < n; ++k) {

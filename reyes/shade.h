@@ -7,6 +7,7 @@
 
 #include "reyes/grid.h"
 #include "reyes/util/math.h"
+#include "shading/integrator.h"
 
 #include <string>
 #include <vector>
@@ -22,8 +23,10 @@ struct AovSpec {
     std::vector<std::string> channels;
 };
 
-/// The AOVs the pipeline can compute, by --aov name; returns false for an unknown name.
-bool make_aov_spec(const std::string& name, AovSpec& out);
+/// The AOVs the pipeline can compute, by --aov name: geometric (P, N, tangent, u, v, depth,
+/// gridid, Cs) and lighting (lobe_R, lobe_TT, lobe_TRT, lobe_G, diffuse, unshadowed, samples,
+/// light_<handle>). Returns false for an unknown name.
+bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out);
 
 /// What the hider needs of a shaded grid.
 struct ShadedGrid {
@@ -42,8 +45,13 @@ struct ShadedGrid {
 
 struct ShadeContext {
     const Scene* scene = nullptr;
+    const Integrator* integrator = nullptr;  ///< lights the lit materials; null: no lights
     std::vector<AovSpec> aovs;  ///< in channel order
     int aov_floats = 0;         ///< total floats per vertex over all AOVs
+    AovLayout lighting;         ///< where the integrator writes its AOVs
+
+    /// Fills aovs' offsets into `lighting` (call after aovs is final).
+    void layout_aovs(const LightList& lights);
 };
 
 /// Shades every vertex of `grid` and fills `out`.

@@ -27,7 +27,7 @@ constexpr double k_pi_d = 3.14159265358979323846;
 /// [0, 1], a least-squares/minimax fit made for this file, then octant folding. Every angle the
 /// model derives from a direction goes through it, so eval, pdf and sample see the same values;
 /// it is 2-3x cheaper than std::atan2.
-float fast_atan2(float y, float x) {
+[[gnu::always_inline]] inline float fast_atan2(float y, float x) {
     const float ax = std::abs(x), ay = std::abs(y);
     const float hi = std::max(ax, ay), lo = std::min(ax, ay);
     if (!(hi > 0.0f)) return 0.0f;
@@ -45,6 +45,9 @@ float fast_atan2(float y, float x) {
     if (x < 0.0f) a = k_pi - a;
     return y < 0.0f ? -a : a;
 }
+
+/// exp(-x) for x >= 0 that skips libm's underflow path (which is slow) when the result is 0.
+[[gnu::always_inline]] inline float exp_neg(float x) { return x < 103.0f ? std::exp(-x) : 0.0f; }
 
 /// Unit vector or `fallback` when v has no usable length.
 Vec3f normalized_or(const Vec3f& v, const Vec3f& fallback) {
@@ -85,6 +88,8 @@ SadeghiHair::SadeghiHair(const HairParams& params, const Vec3f& tangent, const V
         m_a[k] = std::atan((k_pi_d / 4.0 + 0.5 * m_theta_r - alpha) / beta);
         m_b[k] = std::atan((-k_pi_d / 4.0 + 0.5 * m_theta_r - alpha) / beta);
         m_theta_norm[k] = static_cast<float>(beta / (2.0 * (m_a[k] - m_b[k])));
+        m_a_minus_b[k] = static_cast<float>(m_a[k] - m_b[k]);
+        m_b_f[k] = static_cast<float>(m_b[k]);
         m_inv_two_beta2[k] = static_cast<float>(1.0 / (2.0 * beta * beta));
     }
     const double gamma_tt = m_p.gamma_tt, gamma_g = m_p.gamma_g, phi_g = m_p.phi_g;
@@ -203,25 +208,25 @@ SadeghiHair::Eval SadeghiHair::evaluate(const Local& l) const {
     // Exponents of the Gaussians; M and N of one lobe share a single exp.
     auto m_exponent = [&](int k) { return sqr(theta_h - m_alpha[k]) * m_inv_two_beta2[k]; };
     if (m_active[k_r]) {
-        const float m = std::exp(-m_exponent(k_r));
+        const float m = exp_neg(m_exponent(k_r));
         e.lobes[k_r] = m_colour[k_r] * (m * l.cos_half_phi * inv_cos2_d);
         pdf += m_prob[k_r] * theta_density(k_r) * (0.25f * l.cos_half_phi);
     }
     if (m_active[k_tt]) {
         const float d = k_pi - l.abs_phi;
-        const float mn = std::exp(-(m_exponent(k_tt) + d * d * m_inv_two_gamma_tt2));
+        const float mn = exp_neg(m_exponent(k_tt) + d * d * m_inv_two_gamma_tt2);
         e.lobes[k_tt] = m_colour[k_tt] * (mn * inv_cos2_d);
         pdf += m_prob[k_tt] * theta_density(k_tt) * (m_tt_norm / (d * d + sqr(m_p.gamma_tt)));
     }
     if (m_active[k_trt]) {
         const float m_exp = m_exponent(k_trt);
-        const float m = std::exp(-m_exp);
+        const float m = exp_neg(m_exp);
         const float p_theta = theta_density(k_trt);
         e.lobes[k_trt] = m_colour[k_trt] * (m * l.cos_half_phi * inv_cos2_d);
         pdf += m_prob[k_trt] * p_theta * (0.25f * l.cos_half_phi);
         if (m_active[k_g]) {
             const float d = l.abs_phi - m_p.phi_g;
-            const float mn = std::exp(-(m_exp + d * d * m_inv_two_gamma_g2));
+            const float mn = exp_neg(m_exp + d * d * m_inv_two_gamma_g2);
             e.lobes[k_g] = m_colour[k_g] * (mn * inv_cos2_d);
             if (l.abs_phi <= k_hair_glint_phi_max)
                 pdf += m_prob[k_g] * p_theta * (m_g_norm / (d * d + sqr(m_p.gamma_g)));
@@ -271,28 +276,40 @@ BsdfSample SadeghiHair::sample(Vec2f u) const {
     const float lo = k == 0 ? 0.0f : m_cdf[k - 1];
     const float xi = std::clamp((ux - lo) / (m_cdf[k] - lo), 0.0f, k_one_minus_epsilon);
 
-    // Longitudinal: truncated Cauchy in theta_h, in double (tan is steep near the bounds).
-    const double t = xi * (m_a[k] - m_b[k]) + m_b[k];
-    const double theta_h = m_alpha[k] + m_beta[k] * std::tan(t);
-    const float theta_i = static_cast<float>(
-        std::clamp(2.0 * theta_h - m_theta_r, -k_pi_d / 2.0, k_pi_d / 2.0));
+    // Longitudinal: truncated Cauchy in theta_h. A and B come from double precision; near them tan
+    // is steep, so float rounding of t moves theta_h by up to ~1e-3 rad in the outermost tail of
+    // a very narrow lobe: a local jitter of a smooth tail (its effect on the density is second
+    // order) that may step past +-pi/2, hence the clamp (the pdf is re-evaluated afterwards).
+    const float t = xi * m_a_minus_b[k] + m_b_f[k];
+    const float theta_h = m_alpha[k] + m_beta[k] * std::tan(t);
+    const float theta_i = std::clamp(2.0f * theta_h - m_theta_r, -k_pi_over_2, k_pi_over_2);
 
-    // Azimuth by u.y.
-    float phi;
+    // Azimuth by u.y, as (cos phi, sin phi).
+    float cos_phi, sin_phi;
     if (k == k_r || k == k_trt) {
-        phi = 2.0f * safe_asin(2.0f * uy - 1.0f);
-    } else if (k == k_tt) {
-        phi = k_pi + m_p.gamma_tt * std::tan(m_c_tt * (uy - 0.5f));
+        // phi = 2 asin(2 u.y - 1): with s = sin(phi/2), cos phi = 1 - 2 s^2, sin phi = 2 s cos(phi/2).
+        const float sh = 2.0f * uy - 1.0f;
+        cos_phi = 1.0f - 2.0f * sh * sh;
+        sin_phi = 2.0f * sh * safe_sqrt(1.0f - sh * sh);
     } else {
-        const bool positive = uy < 0.5f;
-        const float v = positive ? 2.0f * uy : 2.0f * uy - 1.0f;
-        const float abs_phi = std::clamp(
-            m_p.gamma_g * std::tan(v * (m_c_g - m_d_g) + m_d_g) + m_p.phi_g, 0.0f,
-            k_hair_glint_phi_max);
-        phi = positive ? abs_phi : -abs_phi;
+        float phi;
+        if (k == k_tt) {
+            phi = k_pi + m_p.gamma_tt * std::tan(m_c_tt * (uy - 0.5f));
+        } else {
+            const bool positive = uy < 0.5f;
+            const float v = positive ? 2.0f * uy : 2.0f * uy - 1.0f;
+            const float abs_phi = std::clamp(
+                m_p.gamma_g * std::tan(v * (m_c_g - m_d_g) + m_d_g) + m_p.phi_g, 0.0f,
+                k_hair_glint_phi_max);
+            phi = positive ? abs_phi : -abs_phi;
+        }
+        cos_phi = std::cos(phi);
+        sin_phi = std::sin(phi);
     }
 
-    s.wi = direction(theta_i, phi);
+    // phi = phi_r - phi_i with phi_r = 0 along m_v, so phi_i = -phi.
+    const float cos_t = std::cos(theta_i), sin_t = std::sin(theta_i);
+    s.wi = sin_t * m_u + cos_t * (cos_phi * m_v - sin_phi * m_w);
     const Eval e = eval(s.wi);
     s.lobe = k;
     if (!(e.pdf > 0.0f)) return s;  // e.g. theta_i on the tangent: an invalid sample

@@ -85,6 +85,7 @@ private:
     std::array<Color3f, k_hair_lobe_count> m_colour{};  ///< I_R, I_TT, I_TRT, I_TRT I_g
     std::array<float, k_hair_lobe_count> m_alpha{}, m_beta{}, m_inv_two_beta2{};
     std::array<double, k_hair_lobe_count> m_a{}, m_b{};  ///< truncated Cauchy bounds A, B
+    std::array<float, k_hair_lobe_count> m_a_minus_b{}, m_b_f{};  ///< A - B and B for sampling
     std::array<float, k_hair_lobe_count> m_theta_norm{};  ///< beta / (2 (A - B))
     std::array<float, k_hair_lobe_count> m_prob{}, m_cdf{};  ///< P_k and upper CDF bounds
     std::array<bool, k_hair_lobe_count> m_active{};

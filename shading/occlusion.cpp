@@ -1,11 +1,13 @@
 // Builds the Embree scene of an OccluderSet and answers transmittance queries through one
-// occlusion filter (see occlusion.h). All meshes are merged into one triangle geometry, all
-// spheres into one sphere-point geometry and all curves into one flat and one normal-oriented
-// Bezier geometry, each with a per-primitive table back to its OccluderSet entry (key, opacity,
-// tessellation error); at most four Embree geometries whatever the scene, so thousands of small
-// primitives do not each cost a geometry. Per-ray state (accumulated transmittance, skip key and
-// the list of primitives already counted) travels in an extended RTCIntersectContext, indexed by
-// the ray's id field, so the same filter serves rtcOccluded1, 1M streams and 8-wide packets.
+// occlusion filter (see occlusion.h), installed as the query context's filter only when a query
+// needs it (a ray with a skip key, or a semi-transparent occluder in the scene). All meshes are
+// merged into one triangle geometry, all spheres into one sphere-point geometry and all curves
+// into one flat and one normal-oriented Bezier geometry, each with a per-primitive table back to
+// its OccluderSet entry (key, opacity, tessellation error): at most four Embree geometries
+// whatever the scene, so thousands of small primitives do not each cost a geometry. Per-ray
+// state (accumulated transmittance, skip key and the primitives already counted) travels in an
+// extended RTCIntersectContext, indexed by the ray's id field, so one filter serves rtcOccluded1,
+// 1M streams and 8-wide packets.
 #include "shading/occlusion.h"
 
 #include "reyes/util/hash.h"
@@ -94,6 +96,7 @@ struct RayState {
 struct QueryContext {
     RTCIntersectContext base;  // first member: Embree passes &base back to the filter
     RayState* states;
+    const GeomData* const* geoms;  // by Embree geometry id
 };
 
 bool opaque(const Color3f& o) { return o.x >= 1.0f && o.y >= 1.0f && o.z >= 1.0f; }
@@ -106,12 +109,12 @@ Color3f sanitize_opacity(Color3f o) {
 
 void occlusion_filter(const RTCFilterFunctionNArguments* args) {
     const auto* ctx = reinterpret_cast<const QueryContext*>(args->context);
-    const GeomData& g = *static_cast<const GeomData*>(args->geometryUserPtr);
     RTCRayN* ray = args->ray;
     RTCHitN* hit = args->hit;
     const unsigned n = args->N;
     for (unsigned i = 0; i < n; ++i) {
         if (args->valid[i] != -1) continue;
+        const GeomData& g = *ctx->geoms[RTCHitN_geomID(hit, n, i)];
         RayState& s = ctx->states[RTCRayN_id(ray, n, i)];
         const unsigned prim = RTCHitN_primID(hit, n, i);
         const uint32_t entry_index = g.entry_of_prim[prim];
@@ -171,6 +174,12 @@ void init_state(const ShadowRay& r, RayState& s) {
     s.seen_count = 0;
 }
 
+// With the filter the state holds the answer; without it a hit (tfar = -inf) is opaque.
+Color3f result(bool filter, float tfar, const RayState& s) {
+    if (filter) return s.transmittance;
+    return tfar == -k_infinity ? Color3f(0.0f) : Color3f(1.0f);
+}
+
 void to_rtc(const ShadowRay& r, unsigned id, RTCRay& out) {
     out.org_x = r.origin.x;
     out.org_y = r.origin.y;
@@ -192,6 +201,8 @@ struct OcclusionScene::Impl {
     RTCDevice device = nullptr;
     RTCScene scene = nullptr;
     std::vector<std::unique_ptr<GeomData>> geoms;
+    std::vector<const GeomData*> by_geom_id;
+    bool any_transparent = false;
     std::mutex error_mutex;
     std::string first_error;
 
@@ -200,8 +211,14 @@ struct OcclusionScene::Impl {
         if (device) rtcReleaseDevice(device);
     }
 
-    void init_context(QueryContext& ctx, RayState* states, RayCoherence coherence) const {
+    // The filter runs only when some ray of the query needs it (a skip key) or some occluder is
+    // semi-transparent; opaque scenes without skip keys traverse filter-free (about 20% faster
+    // on dense hair, docs/occlusion.md).
+    void init_context(QueryContext& ctx, RayState* states, RayCoherence coherence,
+                      bool filter) const {
         rtcInitIntersectContext(&ctx.base);
+        ctx.base.filter = filter ? occlusion_filter : nullptr;
+        ctx.geoms = by_geom_id.data();
         ctx.base.flags = coherence == RayCoherence::coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
                                                              : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
         ctx.states = states;
@@ -225,12 +242,13 @@ bool finite4(const Vec4f& v) {
 
 // Attaches a filled geometry with its filter; returns false when Embree rejected it.
 bool attach(OcclusionScene::Impl& impl, RTCGeometry geom, std::unique_ptr<GeomData> data) {
-    rtcSetGeometryUserData(geom, data.get());
-    rtcSetGeometryOccludedFilterFunction(geom, occlusion_filter);
     rtcCommitGeometry(geom);
     data->geom_id = rtcAttachGeometry(impl.scene, geom);
     rtcReleaseGeometry(geom);
     if (data->geom_id == RTC_INVALID_GEOMETRY_ID) return false;
+    if (impl.by_geom_id.size() <= data->geom_id) impl.by_geom_id.resize(data->geom_id + 1, nullptr);
+    impl.by_geom_id[data->geom_id] = data.get();
+    impl.any_transparent |= !data->opacity.empty();
     impl.geoms.push_back(std::move(data));
     return true;
 }
@@ -471,6 +489,7 @@ std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, st
     impl.scene = rtcNewScene(impl.device);
     if (!impl.scene) return fail("cannot create the Embree scene");
     rtcSetSceneBuildQuality(impl.scene, RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSceneFlags(impl.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
     build_triangles(impl, set);
     build_spheres(impl, set);
     build_curves(impl, set, false);
@@ -501,12 +520,13 @@ Color3f OcclusionScene::transmittance(const ShadowRay& ray) const {
     RayState state;
     init_state(ray, state);
     QueryContext ctx;
-    m_impl->init_context(ctx, &state, RayCoherence::incoherent);
+    const bool filter = m_impl->any_transparent || ray.has_skip;
+    m_impl->init_context(ctx, &state, RayCoherence::incoherent, filter);
     RTCRay r;
     to_rtc(ray, 0, r);
     rtcOccluded1(m_impl->scene, &ctx.base, &r);
     s_shadow_rays.add();
-    return state.transmittance;
+    return result(filter, r.tfar, state);
 }
 
 Color3f OcclusionScene::transmittance(const Vec3f& origin, const Vec3f& dir, float tnear,
@@ -533,7 +553,9 @@ void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* re
     int64_t traced = 0, invalid = 0;
     for (int base = 0; base < count; base += k_stream_size) {
         const int m = std::min(k_stream_size, count - base);
-        m_impl->init_context(ctx, states.data(), coherence);
+        bool filter = m_impl->any_transparent;
+        for (int k = 0; k < m; ++k) filter |= rays[base + k].has_skip;
+        m_impl->init_context(ctx, states.data(), coherence, filter);
         for (int k = 0; k < m; ++k) {
             const ShadowRay& ray = rays[base + k];
             init_state(ray, states[k]);
@@ -550,7 +572,7 @@ void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* re
         }
         rtcOccluded1M(m_impl->scene, &ctx.base, rtc.data(), static_cast<unsigned>(m), sizeof(RTCRay));
         for (int k = 0; k < m; ++k)
-            results[base + k] = states[k].transmittance;
+            results[base + k] = result(filter, rtc[k].tfar, states[k]);
         traced += m;
     }
     s_shadow_rays.add(traced - invalid);
@@ -567,7 +589,9 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
     int64_t traced = 0;
     for (int base = 0; base < count; base += 8) {
         const int m = std::min(8, count - base);
-        m_impl->init_context(ctx, states.data(), coherence);
+        bool filter = m_impl->any_transparent;
+        for (int k = 0; k < m; ++k) filter |= rays[base + k].has_skip;
+        m_impl->init_context(ctx, states.data(), coherence, filter);
         for (int k = 0; k < 8; ++k) {
             const bool active = k < m && valid_ray(rays[base + k]);
             valid[k] = active ? -1 : 0;
@@ -592,7 +616,7 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
         }
         rtcOccluded8(valid.data(), m_impl->scene, &ctx.base, &packet);
         for (int k = 0; k < m; ++k)
-            results[base + k] = states[k].transmittance;
+            results[base + k] = result(filter, packet.tfar[k], states[k]);
     }
     s_shadow_rays.add(traced);
     if (count - traced > 0) s_shadow_rays_invalid.add(count - traced);

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <vector>
 
 namespace tress {
@@ -252,9 +253,29 @@ TEST(Occlusion, APrimitiveCrossedTwiceIsCountedOnce) {
         EXPECT_NEAR(s_glass->transmittance(Vec3f(x, x, -1), Vec3f(0, 0, 1), 0.0f, 2.0f).x, 0.75f, 1e-6f);
 }
 
+// Traces `rays` through every path and checks they agree; returns {occluded, partial, clear}.
+std::array<int, 3> compare_paths(const OcclusionScene& scene, const std::vector<ShadowRay>& rays) {
+    const int n = static_cast<int>(rays.size());
+    std::vector<Color3f> single(n), stream(n), coherent(n), packets(n);
+    scene.transmittance_single(rays.data(), n, single.data());
+    scene.transmittance(rays.data(), n, stream.data());
+    scene.transmittance(rays.data(), n, coherent.data(), RayCoherence::coherent);
+    scene.transmittance_packets(rays.data(), n, packets.data(), RayCoherence::incoherent);
+    std::array<int, 3> outcomes{0, 0, 0};
+    for (int k = 0; k < n; ++k) {
+        for (int c = 0; c < 3; ++c) {
+            EXPECT_NEAR(stream[k][c], single[k][c], 1e-6f) << k;
+            EXPECT_NEAR(coherent[k][c], single[k][c], 1e-6f) << k;
+            EXPECT_NEAR(packets[k][c], single[k][c], 1e-6f) << k;
+        }
+        ++outcomes[single[k] == Color3f(0.0f) ? 0 : single[k] == Color3f(1.0f) ? 2 : 1];
+    }
+    return outcomes;
+}
+
 TEST(Occlusion, BatchPacketAndSingleRayPathsAgree) {
     Pcg32 rng(17);
-    OccluderSet set;
+    OccluderSet set, opaque_set;
     for (int s = 0; s < 300; ++s) {
         const Vec3f a(rng.next_float() * 2 - 1, rng.next_float() * 2 - 1, rng.next_float() * 2 - 1);
         const Vec3f b = a + 0.5f * Vec3f(rng.next_float() - 0.5f, 1.0f, rng.next_float() - 0.5f);
@@ -262,10 +283,12 @@ TEST(Occlusion, BatchPacketAndSingleRayPathsAgree) {
                                                 Color3f(0.2f + 0.8f * rng.next_float(), 0.5f, 0.3f));
         if (s % 3 == 0) c.opacity.clear();
         set.curves.push_back(c);
+        c.opacity.clear();
+        opaque_set.curves.push_back(c);
     }
     set.spheres.push_back({Vec3f(0.2f, 0.1f, 0.0f), 0.3f, Color3f(0.5f), 1000});
     set.meshes.push_back(quad(1.5f, 1001, Color3f(0.6f, 0.7f, 0.8f)));
-    const auto scene = build(set);
+    opaque_set.spheres.push_back({Vec3f(0.2f, 0.1f, 0.0f), 0.3f, Color3f(1.0f), 1000});
     std::vector<ShadowRay> rays;
     for (int k = 0; k < 1000; ++k) {
         const Vec3f o(rng.next_float() * 3 - 1.5f, rng.next_float() * 3 - 1.5f, rng.next_float() * 3 - 1.5f);
@@ -274,28 +297,19 @@ TEST(Occlusion, BatchPacketAndSingleRayPathsAgree) {
         rays.push_back(make_shadow_ray(o, d, k % 2 ? 3.0f : k_infinity, 0.0f, Vec3f(0.0f),
                                        std::nullopt));
         if (k % 97 == 0) rays.back().origin.x = NAN;  // invalid rays mixed in
-        if (k % 89 == 0) rays.back().has_skip = true, rays.back().skip_key = occluder_key(k % 300, 0);
-    }
-    const int n = static_cast<int>(rays.size());
-    std::vector<Color3f> single(n), stream(n), coherent(n), packets(n);
-    scene->transmittance_single(rays.data(), n, single.data());
-    scene->transmittance(rays.data(), n, stream.data());
-    scene->transmittance(rays.data(), n, coherent.data(), RayCoherence::coherent);
-    scene->transmittance_packets(rays.data(), n, packets.data(), RayCoherence::incoherent);
-    int occluded = 0, partial = 0;
-    for (int k = 0; k < n; ++k) {
-        for (int c = 0; c < 3; ++c) {
-            EXPECT_NEAR(stream[k][c], single[k][c], 1e-6f) << k;
-            EXPECT_NEAR(coherent[k][c], single[k][c], 1e-6f) << k;
-            EXPECT_NEAR(packets[k][c], single[k][c], 1e-6f) << k;
-        }
-        occluded += single[k] == Color3f(0.0f);
-        partial += single[k] != Color3f(0.0f) && single[k] != Color3f(1.0f);
+        // Skip keys in some streams only (the filter is on for those, off for the others).
+        if (k % 89 == 0 || (k / 64) % 4 == 1)
+            rays.back().has_skip = true, rays.back().skip_key = occluder_key(k % 300, 0);
     }
     // The comparison means something only if all three outcomes occur.
-    EXPECT_GT(occluded, 20);
-    EXPECT_GT(partial, 20);
-    EXPECT_GT(n - occluded - partial, 20);
+    const std::array<int, 3> mixed = compare_paths(*build(set), rays);
+    EXPECT_GT(mixed[0], 20);
+    EXPECT_GT(mixed[1], 20);
+    EXPECT_GT(mixed[2], 20);
+    const std::array<int, 3> opaque = compare_paths(*build(opaque_set), rays);
+    EXPECT_GT(opaque[0], 20);
+    EXPECT_EQ(opaque[1], 0);
+    EXPECT_GT(opaque[2], 20);
 }
 
 TEST(Occlusion, InvalidRaysTestNothingAndNeverCrash) {

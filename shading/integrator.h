@@ -1,0 +1,91 @@
+// Direct lighting of a whole grid: for every vertex, every light that can reach it, by one of four
+// strategies behind one switch:
+//   mis      light samples and BSDF (ISHair / cosine) samples combined with the power heuristic
+//            (Veach 1997, ch. 9), the MIS-compensated environment table (Karlik et al. 2019);
+//   light    light samples only, the full environment table;
+//   bsdf     BSDF samples only; lights are found by intersecting them (environment by lookup);
+//   uniform  stratified uniform sphere sampling, the ISHair paper's baseline and our reference.
+// With n_L light samples per light and n_B BSDF samples, every strategy spends n_L + n_B samples
+// (shadow rays at most) per light and vertex, so strategies compare at equal cost. Sample streams
+// are Owen-scrambled Sobol (shading/sampler.h) seeded by the vertex id, the light and the
+// technique. Shadow rays that would carry nothing are never cast. Lights do not occlude each other.
+// Thread-safety: an Integrator is immutable; shade() may run concurrently on different batches.
+#pragma once
+
+#include "lights/light_list.h"
+#include "shading/bsdf.h"
+#include "shading/hair_params.h"
+#include "shading/occlusion.h"
+
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace tress {
+
+enum class Strategy { mis, light, bsdf, uniform };
+std::optional<Strategy> parse_strategy(const std::string& name);
+const char* to_string(Strategy s);
+
+struct IntegratorSettings {
+    Strategy strategy = Strategy::mis;
+    uint64_t seed = 0;
+    int samples_override = 0;  ///< --light-samples: n_L = n_B = this when > 0
+};
+
+/// What one lit material is.
+struct LitMaterial {
+    enum class Kind { hair, lambert } kind = Kind::lambert;
+    Color3f albedo{0.5f};  ///< lambert
+    HairParams hair{};     ///< hair, when no vertex overrides it
+};
+
+/// One grid's vertices as the shading stage sees them (structure-of-arrays views, render space).
+struct ShadingBatch {
+    int count = 0;
+    const Vec3f* P = nullptr;
+    const Vec3f* N = nullptr;          ///< surface normal (lambert)
+    const Vec3f* T = nullptr;          ///< hair tangent, root to tip
+    const Vec3f* wo = nullptr;         ///< towards the viewer
+    const float* width = nullptr;      ///< hair width
+    const Color3f* tint = nullptr;     ///< per-vertex multiplier: albedo (lambert), TT and TRT (hair)
+    const uint64_t* id = nullptr;      ///< stable vertex ids
+    const HairParams* hair = nullptr;  ///< per-vertex hair parameters, or null: the material's
+    std::optional<uint64_t> skip_key;  ///< the occluder element the grid lies on (hair)
+    std::span<const int> lights;       ///< indices of the lights that can reach the grid
+    int light_samples = 16, bsdf_samples = 16;
+};
+
+/// Where each AOV goes in a vertex's float record (-1: not requested). Each AOV is 3 floats
+/// except `samples` (3: light samples, BSDF samples, shadow rays).
+struct AovLayout {
+    int stride = 0;
+    std::array<int, k_hair_lobe_count> lobe{-1, -1, -1, -1};
+    int diffuse = -1;
+    int unshadowed = -1;         ///< the same estimate with every shadow ray unoccluded
+    int samples = -1;
+    std::vector<int> per_light;  ///< by light index
+};
+
+class Integrator {
+public:
+    Integrator(const LightList& lights, const OcclusionScene* occlusion, IntegratorSettings settings);
+
+    Strategy strategy() const { return m_settings.strategy; }
+    /// Writes Ci (outgoing radiance towards wo) for every vertex, and the AOVs of `layout` into
+    /// aov[vertex * layout.stride + offset].
+    void shade(const LitMaterial& material, const ShadingBatch& batch, const AovLayout& layout,
+               Color3f* Ci, float* aov) const;
+
+private:
+    template <typename Bsdf>
+    void shade_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, const AovLayout& layout,
+                      Color3f& Ci, float* aov) const;
+
+    const LightList& m_lights;
+    const OcclusionScene* m_occlusion;
+    IntegratorSettings m_settings;
+};
+
+}  // namespace tress

@@ -170,18 +170,21 @@ HairAngles SadeghiHair::angles(const Vec3f& wi) const {
 
 SadeghiHair::Local SadeghiHair::local(const Vec3f& wi) const {
     const float z = glm::dot(wi, m_u), x = glm::dot(wi, m_v), y = glm::dot(wi, m_w);
-    const float r2 = x * x + y * y;
+    const float y2 = y * y;
+    const float r2 = x * x + y2;
+    const float len2 = r2 + z * z;
     const float r = std::sqrt(r2);
-    const float len = std::sqrt(r2 + z * z);
-    if (!(len > 0.0f) || !std::isfinite(len) || !(r > 0.0f)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
-    const float inv_len = 1.0f / len;
-    const float cos_phi = std::clamp(x / r, -1.0f, 1.0f);
-    // cos(phi/2) = sqrt((1 + cos phi) / 2) cancels near |phi| = pi; there use the equivalent
-    // |sin phi| / sqrt(2 (1 - cos phi)), which is well conditioned.
-    const float cos_half_phi = cos_phi >= 0.0f
-                                   ? std::sqrt(0.5f * (1.0f + cos_phi))
-                                   : std::min(std::abs(y) / r, 1.0f) / std::sqrt(2.0f * (1.0f - cos_phi));
-    return {z * inv_len, r * inv_len, fast_atan2(z, r), fast_atan2(std::abs(y), x), cos_half_phi};
+    if (!(r > 0.0f) || !std::isfinite(len2)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    // Callers pass unit vectors; normalise only what is visibly not (cheap in the common case).
+    const float inv_len = std::abs(len2 - 1.0f) < 1e-5f ? 1.0f : 1.0f / std::sqrt(len2);
+    // cos(phi/2) = (x + r) / |(x + r, y)| (the half-angle vector), with x + r = y^2 / (r - x)
+    // for x < 0 where the sum cancels; selected without a branch.
+    const float x_plus_r = x >= 0.0f ? x + r : y2 / (r - x);
+    // At phi = pi exactly both vanish and cos(phi/2) = 0.
+    const float cos_half_phi =
+        x_plus_r / std::max(std::sqrt(x_plus_r * x_plus_r + y2), 1e-30f);
+    return {std::clamp(z * inv_len, -1.0f, 1.0f), std::min(r * inv_len, 1.0f), fast_atan2(z, r),
+            fast_atan2(std::abs(y), x), cos_half_phi};
 }
 
 SadeghiHair::Local SadeghiHair::local_angles(float theta_i, float phi) const {

@@ -223,6 +223,9 @@ struct OcclusionScene::Impl {
                                                              : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
         ctx.states = states;
     }
+
+    // One rtcOccluded1 query of a valid ray.
+    Color3f trace_one(const ShadowRay& ray) const;
 };
 
 namespace {
@@ -517,15 +520,19 @@ Color3f OcclusionScene::transmittance(const ShadowRay& ray) const {
         return Color3f(1.0f);
     }
     const FlushToZeroScope ftz;
+    s_shadow_rays.add();
+    return m_impl->trace_one(ray);
+}
+
+Color3f OcclusionScene::Impl::trace_one(const ShadowRay& ray) const {
     RayState state;
     init_state(ray, state);
     QueryContext ctx;
-    const bool filter = m_impl->any_transparent || ray.has_skip;
-    m_impl->init_context(ctx, &state, RayCoherence::incoherent, filter);
+    const bool filter = any_transparent || ray.has_skip;
+    init_context(ctx, &state, RayCoherence::incoherent, filter);
     RTCRay r;
     to_rtc(ray, 0, r);
-    rtcOccluded1(m_impl->scene, &ctx.base, &r);
-    s_shadow_rays.add();
+    rtcOccluded1(scene, &ctx.base, &r);
     return result(filter, r.tfar, state);
 }
 
@@ -539,13 +546,23 @@ Color3f OcclusionScene::transmittance(const Vec3f& origin, const Vec3f& dir, flo
     return transmittance(r);
 }
 
-void OcclusionScene::transmittance_single(const ShadowRay* rays, int count,
-                                          Color3f* results) const {
-    for (int i = 0; i < count; ++i) results[i] = transmittance(rays[i]);
+void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* results) const {
+    const FlushToZeroScope ftz;
+    int64_t invalid = 0;
+    for (int i = 0; i < count; ++i) {
+        if (valid_ray(rays[i])) {
+            results[i] = m_impl->trace_one(rays[i]);
+        } else {
+            results[i] = Color3f(1.0f);
+            ++invalid;
+        }
+    }
+    s_shadow_rays.add(count - invalid);
+    if (invalid) s_shadow_rays_invalid.add(invalid);
 }
 
-void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* results,
-                                   RayCoherence coherence) const {
+void OcclusionScene::transmittance_stream(const ShadowRay* rays, int count, Color3f* results,
+                                          RayCoherence coherence) const {
     const FlushToZeroScope ftz;
     std::array<RayState, k_stream_size> states;
     std::array<RTCRay, k_stream_size> rtc;

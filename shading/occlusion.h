@@ -119,13 +119,16 @@ public:
     Color3f transmittance(const ShadowRay& ray) const;
     /// The same for origin + t dir, t in (tnear, tfar), without a skip key.
     Color3f transmittance(const Vec3f& origin, const Vec3f& dir, float tnear, float tfar) const;
-    /// A batch: results[i] = transmittance(rays[i]), traced as one Embree stream
-    /// (rtcOccluded1M); coherence picks Embree's traversal flag.
-    void transmittance(const ShadowRay* rays, int count, Color3f* results,
-                       RayCoherence coherence = RayCoherence::incoherent) const;
-    /// The batch traced one rtcOccluded1 call at a time (the reference the benchmark compares).
-    void transmittance_single(const ShadowRay* rays, int count, Color3f* results) const;
-    /// The batch traced as 8-wide packets (rtcOccluded8), kept for the benchmark.
+    /// A batch (e.g. one grid's rays toward one light): results[i] = transmittance(rays[i]).
+    /// Traced one rtcOccluded1 call per ray, which measured as fast as or faster than Embree
+    /// streams and packets on this machine for incoherent and grid-coherent hair rays
+    /// (docs/occlusion.md); FTZ/DAZ and the statistics are set once per batch.
+    void transmittance(const ShadowRay* rays, int count, Color3f* results) const;
+    /// The same batch as rtcOccluded1M streams of 64 rays; coherence picks Embree's traversal
+    /// flag. Kept for the benchmark and for re-measuring on other machines.
+    void transmittance_stream(const ShadowRay* rays, int count, Color3f* results,
+                              RayCoherence coherence = RayCoherence::incoherent) const;
+    /// The same batch as 8-wide packets (rtcOccluded8), kept for the benchmark.
     void transmittance_packets(const ShadowRay* rays, int count, Color3f* results,
                                RayCoherence coherence) const;
 

@@ -6,7 +6,8 @@
 // direction. Grid-coherent: REYES order, grids of 16 vertices along one strand all toward the
 // same 16 light directions, traced per light sample (16 vertices, one direction). Each is traced
 // one rtcOccluded1 call at a time, as rtcOccluded1M streams (incoherent / coherent flag) and as
-// rtcOccluded8 packets. Reports rays/s per thread. Run: build/tests/occlusion_bench
+// rtcOccluded8 packets (path 0..3), with and without skip keys (skip 1/0). Reports rays/s per
+// thread (CPU time of the tracing thread). Run: build/tests/occlusion_bench
 // (--benchmark_filter=... to pick; OCC_BENCH_STRANDS overrides the strand count).
 #include "reyes/basis.h"
 #include "reyes/curves.h"
@@ -147,8 +148,11 @@ const HairScene& hair_scene() {
 
 enum Path { single = 0, stream_incoherent = 1, stream_coherent = 2, packets = 3 };
 
-void trace(benchmark::State& state, const std::vector<ShadowRay>& rays) {
+void trace(benchmark::State& state, std::vector<ShadowRay> rays) {
     const HairScene& h = hair_scene();
+    // Without skip keys (range 1 == 0) opaque scenes trace without the occlusion filter.
+    if (state.range(1) == 0)
+        for (ShadowRay& r : rays) r.has_skip = false;
     enable_flush_to_zero();
     std::vector<Color3f> out(rays.size());
     const int n = static_cast<int>(rays.size());
@@ -158,10 +162,10 @@ void trace(benchmark::State& state, const std::vector<ShadowRay>& rays) {
         for (int b = 0; b < n; b += k_batch) {
             const int m = std::min(k_batch, n - b);
             switch (static_cast<Path>(state.range(0))) {
-                case single: h.scene->transmittance_single(&rays[b], m, &out[b]); break;
-                case stream_incoherent: h.scene->transmittance(&rays[b], m, &out[b]); break;
+                case single: h.scene->transmittance(&rays[b], m, &out[b]); break;
+                case stream_incoherent: h.scene->transmittance_stream(&rays[b], m, &out[b]); break;
                 case stream_coherent:
-                    h.scene->transmittance(&rays[b], m, &out[b], RayCoherence::coherent);
+                    h.scene->transmittance_stream(&rays[b], m, &out[b], RayCoherence::coherent);
                     break;
                 case packets:
                     h.scene->transmittance_packets(&rays[b], m, &out[b], RayCoherence::coherent);
@@ -191,7 +195,9 @@ void BM_Build(benchmark::State& state) {
 }
 
 void path_args(benchmark::internal::Benchmark* b) {
-    b->ArgName("path")->Arg(single)->Arg(stream_incoherent)->Arg(stream_coherent)->Arg(packets);
+    b->ArgNames({"path", "skip"});
+    for (int skip : {1, 0})
+        for (int path : {single, stream_incoherent, stream_coherent, packets}) b->Args({path, skip});
     b->Unit(benchmark::kMillisecond);
 }
 

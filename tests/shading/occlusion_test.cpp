@@ -5,6 +5,7 @@
 #include "shading/occlusion.h"
 
 #include "reyes/util/hash.h"
+#include "reyes/util/stats.h"
 
 #include <gtest/gtest.h>
 
@@ -256,14 +257,16 @@ TEST(Occlusion, APrimitiveCrossedTwiceIsCountedOnce) {
 // Traces `rays` through every path and checks they agree; returns {occluded, partial, clear}.
 std::array<int, 3> compare_paths(const OcclusionScene& scene, const std::vector<ShadowRay>& rays) {
     const int n = static_cast<int>(rays.size());
-    std::vector<Color3f> single(n), stream(n), coherent(n), packets(n);
-    scene.transmittance_single(rays.data(), n, single.data());
-    scene.transmittance(rays.data(), n, stream.data());
-    scene.transmittance(rays.data(), n, coherent.data(), RayCoherence::coherent);
+    std::vector<Color3f> single(n), batch(n), stream(n), coherent(n), packets(n);
+    for (int k = 0; k < n; ++k) single[k] = scene.transmittance(rays[k]);
+    scene.transmittance(rays.data(), n, batch.data());
+    scene.transmittance_stream(rays.data(), n, stream.data());
+    scene.transmittance_stream(rays.data(), n, coherent.data(), RayCoherence::coherent);
     scene.transmittance_packets(rays.data(), n, packets.data(), RayCoherence::incoherent);
     std::array<int, 3> outcomes{0, 0, 0};
     for (int k = 0; k < n; ++k) {
         for (int c = 0; c < 3; ++c) {
+            EXPECT_EQ(batch[k][c], single[k][c]) << k;
             EXPECT_NEAR(stream[k][c], single[k][c], 1e-6f) << k;
             EXPECT_NEAR(coherent[k][c], single[k][c], 1e-6f) << k;
             EXPECT_NEAR(packets[k][c], single[k][c], 1e-6f) << k;
@@ -387,6 +390,34 @@ TEST(Occlusion, ShadowRayHelperStopsShortOfTheLightAndLeavesSurfaces) {
     const ShadowRay hair = make_shadow_ray(p, Vec3f(0, 0, 1), 1.0f, 0.02f, Vec3f(0.0f), std::nullopt);
     EXPECT_NEAR(hair.tnear, 0.02f, 1e-5f);
     EXPECT_EQ(hair.origin, p);
+}
+
+TEST(Occlusion, StatisticsCountOccludersBuildTimeAndRays) {
+    const auto before = stats::snapshot();
+    OccluderSet set;
+    OccluderSet::Curves c = straight_strand(Vec3f(-1, 0, 1), Vec3f(0, 0, 1), 0.01f, 2);
+    add_line_segment(c, Vec3f(0, 0, 1), Vec3f(1, 0, 1), 0.01f);
+    set.curves.push_back(c);
+    set.meshes.push_back(quad(0.0f, 1));
+    set.spheres.push_back({Vec3f(0, 0, 5), 1.0f, Color3f(1.0f), 3});
+    const auto scene = build(set);
+    ShadowRay rays[3] = {make_shadow_ray(Vec3f(0, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
+                         make_shadow_ray(Vec3f(5, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
+                         make_shadow_ray(Vec3f(NAN), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt)};
+    Color3f out[3];
+    scene->transmittance(rays, 3, out);
+    scene->transmittance(rays[0]);
+    const auto after = stats::snapshot();
+    auto delta = [&](const char* name) {
+        const auto b = before.find(name);
+        return after.at(name).value - (b == before.end() ? 0 : b->second.value);
+    };
+    EXPECT_EQ(delta("occlusion/curve segments"), 2);
+    EXPECT_EQ(delta("occlusion/triangles"), 2);
+    EXPECT_EQ(delta("occlusion/spheres"), 1);
+    EXPECT_GT(delta("occlusion/BVH build"), 0);
+    EXPECT_EQ(delta("occlusion/shadow rays traced"), 3);
+    EXPECT_EQ(delta("occlusion/shadow rays not traced (invalid)"), 1);
 }
 
 }  // namespace

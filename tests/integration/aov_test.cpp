@@ -1,0 +1,136 @@
+// Lighting AOVs and robustness of the whole lit pipeline (reyes/shade.cpp feeding
+// shading/integrator.h): every pixel and AOV of every test scene is finite for every strategy,
+// including strands seen end-on (tangent almost along the view direction) and semi-transparent
+// hair, with the integrator's non-finite counter at 0; the lobe AOVs plus diffuse, and the
+// per-light AOVs, each sum to the beauty on covered pixels up to float rounding; and the lit image
+// is bitwise the same for 1 and 2 threads.
+#include "integration_helpers.h"
+
+#include <cstring>
+
+namespace tress::test {
+namespace {
+
+const std::vector<std::string> k_aovs = {"lobe_R", "lobe_TT",    "lobe_TRT", "lobe_G",
+                                         "diffuse", "unshadowed", "samples",  "light_studio",
+                                         "light_key"};
+
+/// Strands leaving the head straight at the camera (the central one exactly along the view ray)
+/// and strands at a few degrees from it, opaque.
+std::string end_on_scene(const std::string& lights) {
+    std::string rib =
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" 20\nPixelSamples 2 2\nWorldBegin\n" + lights +
+        "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
+        "AttributeBegin\nTranslate 0 0 4\nSurface \"matte\"\nSphere 0.8 -0.8 0.8 360\nAttributeEnd\n"
+        "AttributeBegin\nBxdf \"hair\" \"h\"\nCurves \"cubic\" [4 4 4 4 4] \"nonperiodic\" \"P\" [";
+    const float offsets[5][2] = {{0, 0}, {0.01f, 0}, {0, -0.02f}, {0.1f, 0.05f}, {-0.15f, 0.1f}};
+    for (const auto& o : offsets)
+        for (int k = 0; k < 4; ++k) {
+            // Along the ray through (o.x, o.y) at depth 1: exactly end-on for the first strand.
+            const float z = 3.2f - 0.3f * k;
+            rib += fmt::format("{} {} {} ", o[0] * z * (1.0f + 0.01f * k), o[1] * z, z);
+        }
+    rib += "] \"constantwidth\" 0.02\nAttributeEnd\nWorldEnd\n";
+    return rib;
+}
+
+std::vector<std::pair<std::string, std::string>> all_scenes() {
+    const std::string both = studio_dome() + rect_light(6.0f, 1.5f);
+    return {
+        {"hair studio+rect", hair_scene(both, 32, 24, 4)},
+        {"hair constant dome", hair_scene(constant_dome(1.0f), 32, 24, 4)},
+        {"semi-transparent hair", hair_scene(both, 32, 24, 4, 2, "Opacity [0.5 0.5 0.5]\n")},
+        {"end-on strands", end_on_scene(both)},
+        {"end-on strands, constant dome", end_on_scene(constant_dome(1.0f, false))},
+    };
+}
+
+SceneOverrides with_aovs(const std::string& strategy) {
+    SceneOverrides o;
+    o.strategy = strategy;
+    for (const std::string& a : k_aovs) o.aovs.push_back(a);
+    return o;
+}
+
+int channel(const Image& img, const std::string& name) {
+    const int c = img.find_channel(name);
+    EXPECT_GE(c, 0) << "missing channel " << name;
+    return c;
+}
+
+TEST(Robustness, NoNonFiniteValueInAnyPixelOrAov) {
+    const int64_t before = nonfinite_contributions();
+    for (const auto& [name, rib] : all_scenes())
+        for (const char* s : {"mis", "light", "bsdf", "uniform"}) {
+            SceneOverrides o = with_aovs(s);
+            // Scenes without the named lights simply lack those AOVs; the builder ignores nothing.
+            if (rib.find("\"studio\"") == std::string::npos) std::erase(o.aovs, "light_studio");
+            if (rib.find("\"key\"") == std::string::npos) std::erase(o.aovs, "light_key");
+            const Image img = render_rib(rib, 1, o);
+            ASSERT_GT(img.pixels.size(), 0u);
+            int bad = 0;
+            for (size_t i = 0; i < img.pixels.size(); ++i)
+                if (!std::isfinite(img.pixels[i])) {
+                    if (bad++ == 0)
+                        ADD_FAILURE() << name << " / " << s << ": non-finite in channel "
+                                      << img.channels[i % img.channels.size()];
+                }
+            EXPECT_EQ(bad, 0) << name << " / " << s;
+            EXPECT_GT(channel_sum(img, 3), 50.0) << name << ": too little is covered";
+        }
+    EXPECT_EQ(nonfinite_contributions(), before);
+}
+
+TEST(Aovs, LobesPlusDiffuseAndPerLightSumToBeauty) {
+    const std::string both = studio_dome() + rect_light(6.0f, 1.5f);
+    const std::vector<std::pair<std::string, std::string>> scenes = {
+        {"opaque", hair_scene(both, 32, 24, 4)},
+        {"semi-transparent", hair_scene(both, 32, 24, 4, 2, "Opacity [0.5 0.5 0.5]\n")}};
+    for (const auto& [name, rib] : scenes)
+        for (const char* s : {"mis", "uniform"}) {
+            const Image img = render_rib(rib, 1, with_aovs(s));
+            const char* rgb = "RGB";
+            int covered = 0;
+            for (int y = 0; y < img.height; ++y)
+                for (int x = 0; x < img.width; ++x) {
+                    if (!(img.at(x, y, 3) > 0.0f)) continue;
+                    ++covered;
+                    for (int c = 0; c < 3; ++c) {
+                        const float beauty = img.at(x, y, c);
+                        double lobes = 0.0, lobes_abs = 0.0, lights = 0.0, lights_abs = 0.0;
+                        for (const char* a : {"lobe_R", "lobe_TT", "lobe_TRT", "lobe_G", "diffuse"}) {
+                            const float v = img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
+                            lobes += v, lobes_abs += std::abs(v);
+                        }
+                        for (const char* a : {"light_studio", "light_key"}) {
+                            const float v = img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
+                            lights += v, lights_abs += std::abs(v);
+                        }
+                        // Float rounding: a few ulps of the summands, accumulated over the
+                        // filter and compositing.
+                        EXPECT_NEAR(lobes, beauty, 2e-5 * (lobes_abs + std::abs(beauty)) + 1e-7)
+                            << name << " " << s << " lobes at " << x << " " << y << " " << rgb[c];
+                        EXPECT_NEAR(lights, beauty, 2e-5 * (lights_abs + std::abs(beauty)) + 1e-7)
+                            << name << " " << s << " lights at " << x << " " << y << " " << rgb[c];
+                    }
+                }
+            EXPECT_GT(covered, 200) << name;
+            // Both lights and both kinds of material contribute (the test is not vacuous).
+            for (const char* a : {"lobe_R.R", "lobe_TT.R", "diffuse.R", "light_studio.R", "light_key.R"})
+                EXPECT_GT(channel_sum(img, channel(img, a)), 1e-3) << a;
+        }
+}
+
+TEST(Determinism, OneAndTwoThreadsGiveBitwiseIdenticalLitImages) {
+    const std::string rib = hair_scene(studio_dome() + rect_light(6.0f, 1.5f), 48, 40, 4);
+    for (const char* s : {"mis", "uniform"}) {
+        const Image a = render_rib(rib, 1, with_aovs(s));
+        const Image b = render_rib(rib, 2, with_aovs(s));
+        ASSERT_EQ(a.pixels.size(), b.pixels.size());
+        EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << s;
+        EXPECT_GT(channel_sum(a, 0), 1.0) << "the scene is lit";
+    }
+}
+
+}  // namespace
+}  // namespace tress::test

@@ -1,0 +1,91 @@
+// All four direct-lighting strategies (mis, light, bsdf, uniform; shading/integrator.h) estimate
+// the same integral, so their images must agree up to noise. For each small scene (hair on a matte
+// head under a constant dome, the studio map, a rectangle light, or the map and the rectangle
+// without shadows) every strategy renders K independent seeds; per pixel and channel a Welch test
+// compares the mean of each strategy with the uniform reference using the measured variances, and
+// the image sums must agree to 0.5% (shown to be many standard errors wide). No NaN may appear.
+#include "integration_helpers.h"
+
+#include "shading/integrator.h"
+
+#include <algorithm>
+
+namespace tress::test {
+namespace {
+
+constexpr int k_seeds = 8;
+/// Student t, 7 degrees of freedom (the smallest Welch dof for two samples of 8), two-sided 1e-3.
+constexpr double k_t_critical = 5.408;
+
+struct Comparison {
+    int tested = 0, failed = 0;
+    double sum_a = 0.0, sum_b = 0.0, var_sum = 0.0;  // var_sum: variance of sum_a - sum_b
+    double worst = 0.0;
+};
+
+Comparison compare(const PixelStats& a, const PixelStats& b) {
+    Comparison c;
+    for (size_t p = 0; p < a.alpha.size(); ++p) {
+        if (a.alpha[p] <= 0.0 && b.alpha[p] <= 0.0) continue;
+        for (int k = 0; k < 3; ++k) {
+            const size_t i = 3 * p + k;
+            const double d = a.mean[i] - b.mean[i];
+            const double se2 = a.variance(i) / a.count + b.variance(i) / b.count;
+            ++c.tested;
+            c.sum_a += a.mean[i], c.sum_b += b.mean[i], c.var_sum += se2;
+            if (se2 == 0.0) {
+                // Noise-free pixels (e.g. identical grazing coverage) must agree to rounding.
+                if (std::abs(d) > 1e-6 * (std::abs(a.mean[i]) + std::abs(b.mean[i])) + 1e-9) ++c.failed;
+                continue;
+            }
+            const double t = std::abs(d) / std::sqrt(se2);
+            c.worst = std::max(c.worst, t);
+            if (t > k_t_critical) ++c.failed;
+        }
+    }
+    return c;
+}
+
+PixelStats render_seeds(const std::string& rib, const std::string& strategy) {
+    PixelStats st;
+    for (int s = 0; s < k_seeds; ++s) {
+        SceneOverrides o;
+        o.strategy = strategy;
+        o.seed_set = true;
+        o.seed = 1 + uint64_t(s);
+        st.add(render_rib(rib, 1, o));
+    }
+    return st;
+}
+
+void check_strategies_agree(const std::string& lights) {
+    const std::string rib = hair_scene(lights, 32, 24, 4);
+    const int64_t nonfinite = nonfinite_contributions();
+    const PixelStats reference = render_seeds(rib, "uniform");
+    for (const char* s : {"mis", "light", "bsdf"}) {
+        const PixelStats st = render_seeds(rib, s);
+        const Comparison c = compare(st, reference);
+        ASSERT_GT(c.tested, 300) << "the scene covers too few pixels to test";
+        ASSERT_GT(c.sum_b, 0.0);
+        const double rel = std::abs(c.sum_a - c.sum_b) / c.sum_b;
+        const double rel_sigma = std::sqrt(c.var_sum) / c.sum_b;
+        SCOPED_TRACE(fmt::format("{} vs uniform: {} of {} pixel channels fail (worst t {:.2f}), "
+                                 "sums {:.5g} / {:.5g}, relative difference {:.3g} (sigma {:.3g})",
+                                 s, c.failed, c.tested, c.worst, c.sum_a, c.sum_b, rel, rel_sigma));
+        EXPECT_LE(c.failed, c.tested / 100);
+        EXPECT_LT(rel, 0.005);
+        // The 0.5% bound means something only if it is several standard errors wide.
+        EXPECT_LT(rel_sigma, 0.005 / 4.0);
+    }
+    EXPECT_EQ(nonfinite_contributions(), nonfinite);
+}
+
+TEST(Convergence, ConstantDomeWithShadows) { check_strategies_agree(constant_dome(1.0f)); }
+TEST(Convergence, StudioMapWithShadows) { check_strategies_agree(studio_dome()); }
+TEST(Convergence, RectLightWithShadows) { check_strategies_agree(rect_light(6.0f, 1.5f)); }
+TEST(Convergence, StudioMapAndRectLightWithoutShadows) {
+    check_strategies_agree(studio_dome(false) + rect_light(6.0f, 1.5f, false));
+}
+
+}  // namespace
+}  // namespace tress::test

@@ -1,0 +1,78 @@
+// End to end: the `tress` command on the shipped scenes and on malformed input.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <unistd.h>
+#include <sys/wait.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+    int status;
+    std::string output;  // stdout and stderr
+};
+
+CommandResult run(const std::string& args) {
+    const std::string cmd = std::string(TRESS_BINARY) + " " + args + " 2>&1";
+    CommandResult r{0, {}};
+    FILE* pipe = popen(cmd.c_str(), "r");
+    std::array<char, 4096> buf;
+    while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.output.append(buf.data(), n);
+    const int status = pclose(pipe);
+    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+fs::path temp_dir(const std::string& name) {
+    fs::path p = fs::temp_directory_path() / ("tress_cli_" + name + "_" + std::to_string(getpid()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+}
+
+TEST(Cli, VersionAndHelp) {
+    const CommandResult v = run("--version");
+    EXPECT_EQ(v.status, 0);
+    EXPECT_NE(v.output.find("tress "), std::string::npos);
+    EXPECT_EQ(run("render --help").status, 0);
+}
+
+TEST(Cli, DefaultSceneRendersToExrAndPng) {
+    const fs::path dir = temp_dir("default");
+    const CommandResult r = run(std::string("render ") + TRESS_SCENES + "/default.rib --res 48x48 --light-samples 1 "
+                      "--pixel-samples 1 -o " + (dir / "a.exr").string() + " -o " + (dir / "a.png").string() +
+                      " --stats --no-progress");
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(fs::exists(dir / "a.exr")) << r.output;
+    EXPECT_TRUE(fs::exists(dir / "a.png")) << r.output;
+    EXPECT_NE(r.output.find("integrator/shadow rays cast"), std::string::npos) << r.output;
+    fs::remove_all(dir);
+}
+
+TEST(Cli, MalformedSceneFailsWithLocatedErrorsAndWritesNothing) {
+    const fs::path dir = temp_dir("malformed");
+    const std::string scene = std::string(TRESS_TEST_DATA) + "/reyes/data/malformed.rib";
+    const CommandResult r = run("render " + scene + " -o " + (dir / "x.exr").string() + " --no-progress");
+    EXPECT_NE(r.status, 0);
+    EXPECT_FALSE(fs::exists(dir / "x.exr"));
+    // Every error in one run, each at its line and column, naming the request.
+    EXPECT_NE(r.output.find("malformed.rib:5:5: error:"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("[Sphere]"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("malformed.rib:6:38: error: parameter \"P\""), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("[Curves]"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("malformed.rib:8:3: error: AttributeEnd"), std::string::npos) << r.output;
+    fs::remove_all(dir);
+}
+
+TEST(Cli, MissingSceneAndBadOptionsFail) {
+    EXPECT_NE(run("render /nonexistent.rib").status, 0);
+    EXPECT_NE(run(std::string("render ") + TRESS_SCENES + "/default.rib --res 12").status, 0);
+}
+
+}  // namespace

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iterator>
+#include <numeric>
 
 #include "reyes/rib/reader.h"
 #include "reyes/util/hash.h"
@@ -79,10 +80,18 @@ class ScalpHandler : public rib::RequestHandler {
             m_mesh.positions.emplace_back(p->floats[3 * i], p->floats[3 * i + 1],
                                           p->floats[3 * i + 2]);
         if (r.name == "Polygon") {
-            fan(base, std::vector<int>(static_cast<size_t>(npoints)), npoints, r);
+            std::vector<int> all(static_cast<size_t>(npoints));
+            std::iota(all.begin(), all.end(), 0);
+            fan(base, all, npoints, r);
             return;
         }
-        const std::vector<int> counts = ints_of(r.args[0]), indices = ints_of(r.args[1]);
+        const std::vector<int>& counts = r.args[0].ints;
+        const std::vector<int>& indices = r.args[1].ints;
+        if (counts.size() != r.args[0].numbers.size() ||
+            indices.size() != r.args[1].numbers.size()) {
+            m_error = fmt::format("{}: polygon counts and indices must be integers", r.loc.str());
+            return;
+        }
         size_t next = 0;
         for (int n : counts) {
             if (n < 3 || next + static_cast<size_t>(n) > indices.size()) {
@@ -97,19 +106,12 @@ class ScalpHandler : public rib::RequestHandler {
     const std::string& error() const { return m_error; }
 
   private:
-    static std::vector<int> ints_of(const rib::Arg& a) {
-        if (!a.ints.empty() || a.numbers.empty()) return a.ints;
-        return std::vector<int>(a.numbers.begin(), a.numbers.end());
-    }
-    /// Triangulates one polygon as a fan; `local` holds its indices into the request's P (an
-    /// all-zero vector means 0, 1, 2... for Polygon).
-    void fan(int base, std::vector<int> local, int npoints, const rib::Request& r) {
-        bool sequential = std::all_of(local.begin(), local.end(), [](int i) { return i == 0; });
-        for (size_t i = 0; i < local.size(); ++i) {
-            if (sequential) local[i] = static_cast<int>(i);
-            if (local[i] < 0 || local[i] >= npoints) {
-                m_error = fmt::format("{}: vertex index {} out of range (0..{})", r.loc.str(),
-                                      local[i], npoints - 1);
+    /// Triangulates one polygon as a fan; `local` holds its indices into the request's P.
+    void fan(int base, const std::vector<int>& local, int npoints, const rib::Request& r) {
+        for (int v : local) {
+            if (v < 0 || v >= npoints) {
+                m_error = fmt::format("{}: vertex index {} out of range (0..{})", r.loc.str(), v,
+                                      npoints - 1);
                 return;
             }
         }
@@ -275,6 +277,8 @@ std::optional<std::string> load_scalp(const std::string& path, ScalpMesh& mesh) 
         return message;
     }
     if (!handler.error().empty()) return fmt::format("bad scalp '{}': {}", path, handler.error());
+    for (const Vec3f& p : mesh.positions)
+        if (!is_finite(p)) return fmt::format("bad scalp '{}': non-finite vertex position", path);
     double area = 0.0;
     for (size_t t = 0; t + 2 < mesh.triangles.size(); t += 3) {
         const Vec3f a = mesh.positions[mesh.triangles[t]],

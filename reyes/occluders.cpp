@@ -13,9 +13,8 @@
 #include "reyes/curves.h"
 #include "reyes/quadrics.h"
 #include "reyes/surface.h"
-#include "shading/occlusion.h"
-
 #include "reyes/util/transform.h"
+#include "shading/occlusion.h"
 
 namespace tress {
 
@@ -137,10 +136,13 @@ void ParametricSurface::add_occluders(OccluderSet& set) const {
     auto len = [](const Vec3f& v) { return is_finite(v) ? glm::length(v) : 0.0f; };
     for (int j = 0; j <= n; ++j)
         for (int i = 0; i <= n; ++i) {
-            if (i > 0 && i < n) puu = std::max(puu, len(L(i - 1, j) - 2.0f * L(i, j) + L(i + 1, j)) * inv_h2);
-            if (j > 0 && j < n) pvv = std::max(pvv, len(L(i, j - 1) - 2.0f * L(i, j) + L(i, j + 1)) * inv_h2);
+            if (i > 0 && i < n)
+                puu = std::max(puu, len(L(i - 1, j) - 2.0f * L(i, j) + L(i + 1, j)) * inv_h2);
+            if (j > 0 && j < n)
+                pvv = std::max(pvv, len(L(i, j - 1) - 2.0f * L(i, j) + L(i, j + 1)) * inv_h2);
             if (i < n && j < n)
-                puv = std::max(puv, len(L(i + 1, j + 1) - L(i + 1, j) - L(i, j + 1) + L(i, j)) * inv_h2);
+                puv = std::max(puv,
+                               len(L(i + 1, j + 1) - L(i + 1, j) - L(i, j + 1) + L(i, j)) * inv_h2);
         }
     const float tol = std::max(k_tessellation_tolerance * glm::length(box.diagonal()), 1e-30f);
     // Each of the three error terms gets a third of the tolerance.
@@ -152,8 +154,10 @@ void ParametricSurface::add_occluders(OccluderSet& set) const {
         fu *= std::sqrt(twist);
         fv *= std::sqrt(twist);
     }
-    const int nu = std::clamp(static_cast<int>(std::ceil(std::min(fu, 1e6f))), 1, k_max_tessellation);
-    const int nv = std::clamp(static_cast<int>(std::ceil(std::min(fv, 1e6f))), 1, k_max_tessellation);
+    const int nu =
+        std::clamp(static_cast<int>(std::ceil(std::min(fu, 1e6f))), 1, k_max_tessellation);
+    const int nv =
+        std::clamp(static_cast<int>(std::ceil(std::min(fv, 1e6f))), 1, k_max_tessellation);
 
     OccluderSet::Mesh mesh;
     mesh.id = id();

@@ -10,10 +10,6 @@
 // 1M streams and 8-wide packets.
 #include "shading/occlusion.h"
 
-#include "reyes/util/hash.h"
-#include "reyes/util/log.h"
-#include "reyes/util/stats.h"
-
 #include <embree3/rtcore.h>
 #include <pmmintrin.h>
 #include <xmmintrin.h>
@@ -21,6 +17,10 @@
 #include <array>
 #include <cstring>
 #include <mutex>
+
+#include "reyes/util/hash.h"
+#include "reyes/util/log.h"
+#include "reyes/util/stats.h"
 
 namespace tress {
 
@@ -48,13 +48,13 @@ constexpr int k_stream_size = 64;
 constexpr unsigned k_ftz_daz = 0x8040u;
 
 class FlushToZeroScope {
-public:
+  public:
     FlushToZeroScope() : m_saved(_mm_getcsr()) { _mm_setcsr(m_saved | k_ftz_daz); }
     ~FlushToZeroScope() { _mm_setcsr(m_saved); }
     FlushToZeroScope(const FlushToZeroScope&) = delete;
     FlushToZeroScope& operator=(const FlushToZeroScope&) = delete;
 
-private:
+  private:
     unsigned m_saved;
 };
 
@@ -75,7 +75,9 @@ struct GeomData {
     std::vector<Entry> entries;
     std::vector<uint32_t> entry_of_prim;
     std::vector<Color3f> opacity;  // per primitive; empty when every primitive is opaque
-    bool is_curves() const { return kind == GeomKind::flat_curves || kind == GeomKind::oriented_curves; }
+    bool is_curves() const {
+        return kind == GeomKind::flat_curves || kind == GeomKind::oriented_curves;
+    }
 };
 
 struct Seen {
@@ -99,7 +101,9 @@ struct QueryContext {
     const GeomData* const* geoms;  // by Embree geometry id
 };
 
-bool opaque(const Color3f& o) { return o.x >= 1.0f && o.y >= 1.0f && o.z >= 1.0f; }
+bool opaque(const Color3f& o) {
+    return o.x >= 1.0f && o.y >= 1.0f && o.z >= 1.0f;
+}
 
 // Opacity clamped to [0, 1]; a non-finite channel counts as opaque.
 Color3f sanitize_opacity(Color3f o) {
@@ -129,8 +133,10 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
                     continue;
                 }
             } else if (e.id == s.skip_key) {
-                const Vec3f ng(RTCHitN_Ng_x(hit, n, i), RTCHitN_Ng_y(hit, n, i), RTCHitN_Ng_z(hit, n, i));
-                const Vec3f dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i), RTCRayN_dir_z(ray, n, i));
+                const Vec3f ng(RTCHitN_Ng_x(hit, n, i), RTCHitN_Ng_y(hit, n, i),
+                               RTCHitN_Ng_z(hit, n, i));
+                const Vec3f dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i),
+                                RTCRayN_dir_z(ray, n, i));
                 const float len = glm::length(ng);
                 // Distance of the origin from the hit's tangent plane.
                 if (!(len > 0.0f) || t * std::abs(glm::dot(ng, dir)) <= surface_tolerance * len) {
@@ -219,8 +225,9 @@ struct OcclusionScene::Impl {
         rtcInitIntersectContext(&ctx.base);
         ctx.base.filter = filter ? occlusion_filter : nullptr;
         ctx.geoms = by_geom_id.data();
-        ctx.base.flags = coherence == RayCoherence::coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
-                                                             : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+        ctx.base.flags = coherence == RayCoherence::coherent
+                             ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+                             : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
         ctx.states = states;
     }
 
@@ -291,11 +298,11 @@ void build_triangles(OcclusionScene::Impl& impl, const OccluderSet& set) {
     if (indices.empty()) return;
     if (!any_transparent) data->opacity.clear();
     RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                          RTC_FORMAT_FLOAT3, sizeof(float) * 3,
-                                                          positions.size()));
-    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, sizeof(uint32_t) * 3, indices.size() / 3));
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, sizeof(float) * 3, positions.size()));
+    auto* idx = static_cast<uint32_t*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                sizeof(uint32_t) * 3, indices.size() / 3));
     if (!v || !idx) {
         rtcReleaseGeometry(geom);
         return;
@@ -358,7 +365,7 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
                 ok &= finite4(c.cvs[4 * s + k]);
                 if (oriented) ok &= is_finite(c.normals[4 * s + k]);
             }
-            const Color3f op = sanitize_opacity(c.opacity.empty()      ? Color3f(1.0f)
+            const Color3f op = sanitize_opacity(c.opacity.empty()       ? Color3f(1.0f)
                                                 : c.opacity.size() == 1 ? c.opacity[0]
                                                 : s < c.opacity.size()  ? c.opacity[s]
                                                                         : Color3f(1.0f));
@@ -386,9 +393,9 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     if (cvs.empty()) return;
     if (!any_transparent) data->opacity.clear();
     const size_t nseg = cvs.size() / 4;
-    RTCGeometry geom = rtcNewGeometry(impl.device, oriented
-                                                       ? RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_BEZIER_CURVE
-                                                       : RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE);
+    RTCGeometry geom =
+        rtcNewGeometry(impl.device, oriented ? RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_BEZIER_CURVE
+                                             : RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE);
     auto* v = static_cast<Vec4f*>(rtcSetNewGeometryBuffer(
         geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), cvs.size()));
     auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
@@ -430,7 +437,9 @@ size_t OccluderSet::triangle_count() const {
     return n;
 }
 
-uint64_t occluder_key(uint64_t id, uint32_t element) { return hash_combine({id, element}); }
+uint64_t occluder_key(uint64_t id, uint32_t element) {
+    return hash_combine({id, element});
+}
 
 ShadowRay make_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance, float hair_width,
                           const Vec3f& surface_normal, std::optional<uint64_t> skip_key) {
@@ -587,9 +596,9 @@ void OcclusionScene::transmittance_stream(const ShadowRay* rays, int count, Colo
                 ++invalid;
             }
         }
-        rtcOccluded1M(m_impl->scene, &ctx.base, rtc.data(), static_cast<unsigned>(m), sizeof(RTCRay));
-        for (int k = 0; k < m; ++k)
-            results[base + k] = result(filter, rtc[k].tfar, states[k]);
+        rtcOccluded1M(m_impl->scene, &ctx.base, rtc.data(), static_cast<unsigned>(m),
+                      sizeof(RTCRay));
+        for (int k = 0; k < m; ++k) results[base + k] = result(filter, rtc[k].tfar, states[k]);
         traced += m;
     }
     s_shadow_rays.add(traced - invalid);
@@ -632,8 +641,7 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
             packet.flags[k] = 0;
         }
         rtcOccluded8(valid.data(), m_impl->scene, &ctx.base, &packet);
-        for (int k = 0; k < m; ++k)
-            results[base + k] = result(filter, packet.tfar[k], states[k]);
+        for (int k = 0; k < m; ++k) results[base + k] = result(filter, packet.tfar[k], states[k]);
     }
     s_shadow_rays.add(traced);
     if (count - traced > 0) s_shadow_rays_invalid.add(count - traced);

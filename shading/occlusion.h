@@ -13,13 +13,13 @@
 // The input format (OccluderSet) is plain data: shading/ never sees reyes/ primitives.
 #pragma once
 
-#include "reyes/util/math.h"
-
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "reyes/util/math.h"
 
 namespace tress {
 
@@ -104,7 +104,7 @@ enum class RayCoherence { incoherent, coherent };
 /// The Embree scene of an OccluderSet. Thread-safety: immutable after build(); every query may
 /// run concurrently from any thread.
 class OcclusionScene {
-public:
+  public:
     ~OcclusionScene();
     OcclusionScene(const OcclusionScene&) = delete;
     OcclusionScene& operator=(const OcclusionScene&) = delete;
@@ -138,7 +138,7 @@ public:
 
     struct Impl;
 
-private:
+  private:
     OcclusionScene();
     std::unique_ptr<Impl> m_impl;
     Vec3f m_bound_min{k_infinity}, m_bound_max{-k_infinity};

@@ -9,18 +9,18 @@
 // rtcOccluded8 packets (path 0..3), with and without skip keys (skip 1/0). Reports rays/s per
 // thread (CPU time of the tracing thread). Run: build/tests/occlusion_bench
 // (--benchmark_filter=... to pick; OCC_BENCH_STRANDS overrides the strand count).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
 #include "reyes/basis.h"
 #include "reyes/curves.h"
 #include "reyes/quadrics.h"
 #include "reyes/util/hash.h"
 #include "reyes/util/sampling.h"
 #include "shading/occlusion.h"
-
-#include <benchmark/benchmark.h>
-
-#include <cstdlib>
-#include <string>
-#include <vector>
 
 namespace {
 
@@ -68,7 +68,8 @@ FibrePoint fibre_point(const HairScene& h, int seg, float t, Pcg32& rng) {
         width += w[k] * q[k * stride + 3];
     }
     // Somewhere across the fibre, as a diced ribbon vertex is.
-    const Vec3f chord = Vec3f(q[3 * stride], q[3 * stride + 1], q[3 * stride + 2]) - Vec3f(q[0], q[1], q[2]);
+    const Vec3f chord =
+        Vec3f(q[3 * stride], q[3 * stride + 1], q[3 * stride + 2]) - Vec3f(q[0], q[1], q[2]);
     Vec3f b1, b2;
     coordinate_system(glm::normalize(chord), b1, b2);
     const float a = k_two_pi * rng.next_float();
@@ -115,8 +116,8 @@ const HairScene& hair_scene() {
 
         const int total = h.data->total_segments();
         for (int k = 0; k < k_rays; ++k) {
-            const FibrePoint f = fibre_point(h, static_cast<int>(rng.next_u32() % total),
-                                             rng.next_float(), rng);
+            const FibrePoint f =
+                fibre_point(h, static_cast<int>(rng.next_u32() % total), rng.next_float(), rng);
             h.incoherent.push_back(make_shadow_ray(f.p, uniform_direction(rng), k_infinity, f.width,
                                                    Vec3f(0.0f), f.key));
         }
@@ -127,12 +128,14 @@ const HairScene& hair_scene() {
             Vec3f dirs[k_grid_samples];
             const Vec3f light_centre = 4.0f * uniform_direction(rng);
             for (Vec3f& dir : dirs)
-                dir = glm::normalize(light_centre + Vec3f(rng.next_float(), rng.next_float(), 0.0f) -
-                                     Vec3f(0.0f, 0.5f, 0.0f));
+                dir =
+                    glm::normalize(light_centre + Vec3f(rng.next_float(), rng.next_float(), 0.0f) -
+                                   Vec3f(0.0f, 0.5f, 0.0f));
             FibrePoint pts[k_grid_vertices];
             for (int v = 0; v < k_grid_vertices; ++v) {
                 const float along = (v + 0.5f) / k_grid_vertices * k_segments;
-                const int seg = h.data->first_segment(strand) + std::min(int(along), k_segments - 1);
+                const int seg =
+                    h.data->first_segment(strand) + std::min(int(along), k_segments - 1);
                 pts[v] = fibre_point(h, seg, along - std::floor(along), rng);
             }
             for (int sm = 0; sm < k_grid_samples; ++sm)
@@ -162,8 +165,12 @@ void trace(benchmark::State& state, std::vector<ShadowRay> rays) {
         for (int b = 0; b < n; b += k_batch) {
             const int m = std::min(k_batch, n - b);
             switch (static_cast<Path>(state.range(0))) {
-                case single: h.scene->transmittance(&rays[b], m, &out[b]); break;
-                case stream_incoherent: h.scene->transmittance_stream(&rays[b], m, &out[b]); break;
+                case single:
+                    h.scene->transmittance(&rays[b], m, &out[b]);
+                    break;
+                case stream_incoherent:
+                    h.scene->transmittance_stream(&rays[b], m, &out[b]);
+                    break;
                 case stream_coherent:
                     h.scene->transmittance_stream(&rays[b], m, &out[b], RayCoherence::coherent);
                     break;
@@ -176,13 +183,18 @@ void trace(benchmark::State& state, std::vector<ShadowRay> rays) {
     }
     int blocked = 0;
     for (const Color3f& t : out) blocked += t == Color3f(0.0f);
-    state.counters["rays/s"] = benchmark::Counter(double(n) * state.iterations(), benchmark::Counter::kIsRate);
+    state.counters["rays/s"] =
+        benchmark::Counter(double(n) * state.iterations(), benchmark::Counter::kIsRate);
     state.counters["occluded"] = double(blocked) / n;
     state.counters["segments"] = double(h.set.curve_segment_count());
 }
 
-void BM_Incoherent(benchmark::State& state) { trace(state, hair_scene().incoherent); }
-void BM_GridCoherent(benchmark::State& state) { trace(state, hair_scene().coherent); }
+void BM_Incoherent(benchmark::State& state) {
+    trace(state, hair_scene().incoherent);
+}
+void BM_GridCoherent(benchmark::State& state) {
+    trace(state, hair_scene().coherent);
+}
 
 void BM_Build(benchmark::State& state) {
     const HairScene& h = hair_scene();
@@ -197,7 +209,8 @@ void BM_Build(benchmark::State& state) {
 void path_args(benchmark::internal::Benchmark* b) {
     b->ArgNames({"path", "skip"});
     for (int skip : {1, 0})
-        for (int path : {single, stream_incoherent, stream_coherent, packets}) b->Args({path, skip});
+        for (int path : {single, stream_incoherent, stream_coherent, packets})
+            b->Args({path, skip});
     b->Unit(benchmark::kMillisecond);
 }
 

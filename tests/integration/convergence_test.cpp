@@ -14,6 +14,8 @@ namespace tress::test {
 namespace {
 
 constexpr int k_seeds = 8;
+/// Light and BSDF samples per vertex and light (each strategy spends 2 k_samples).
+constexpr int k_samples = 32;
 /// Student t, 7 degrees of freedom (the smallest Welch dof for two samples of 8), two-sided 1e-3.
 constexpr double k_t_critical = 5.408;
 
@@ -59,7 +61,7 @@ PixelStats render_seeds(const std::string& rib, const std::string& strategy) {
 }
 
 void check_strategies_agree(const std::string& lights) {
-    const std::string rib = hair_scene(lights, 32, 24, 4);
+    const std::string rib = hair_scene(lights, 32, 24, k_samples);
     const int64_t nonfinite = nonfinite_contributions();
     const PixelStats reference = render_seeds(rib, "uniform");
     for (const char* s : {"mis", "light", "bsdf"}) {
@@ -67,13 +69,23 @@ void check_strategies_agree(const std::string& lights) {
         const Comparison c = compare(st, reference);
         ASSERT_GT(c.tested, 300) << "the scene covers too few pixels to test";
         ASSERT_GT(c.sum_b, 0.0);
-        const double rel = std::abs(c.sum_a - c.sum_b) / c.sum_b;
-        const double rel_sigma = std::sqrt(c.var_sum) / c.sum_b;
+        // The image totals, paired by seed: a seed fixes the pixel sample positions for every
+        // strategy, so the paired difference removes the coverage noise they share.
+        double d_mean = 0.0, d_m2 = 0.0, total = 0.0;
+        for (int k = 0; k < k_seeds; ++k) {
+            const double d = st.totals[k] - reference.totals[k], prev = d_mean;
+            d_mean += (d - prev) / (k + 1);
+            d_m2 += (d - prev) * (d - d_mean);
+            total += reference.totals[k] / k_seeds;
+        }
+        const double rel = std::abs(d_mean) / total;
+        const double rel_sigma = std::sqrt(d_m2 / (k_seeds - 1) / k_seeds) / total;
         SCOPED_TRACE(fmt::format("{} vs uniform: {} of {} pixel channels fail (worst t {:.2f}), "
                                  "sums {:.5g} / {:.5g}, relative difference {:.3g} (sigma {:.3g})",
                                  s, c.failed, c.tested, c.worst, c.sum_a, c.sum_b, rel, rel_sigma));
         EXPECT_LE(c.failed, c.tested / 100);
         EXPECT_LT(rel, 0.005);
+        EXPECT_LT(rel, k_t_critical * rel_sigma + 1e-6) << "the totals differ significantly";
         // The 0.5% bound means something only if it is several standard errors wide.
         EXPECT_LT(rel_sigma, 0.005 / 4.0);
     }

@@ -107,6 +107,7 @@ struct PixelStats {
     int width = 0, height = 0, count = 0;
     std::vector<double> mean, m2;   // 3 per pixel
     std::vector<double> alpha;      // mean coverage
+    std::vector<double> totals;     // per render: sum of R + G + B over the image
     void add(const Image& img) {
         if (count == 0) {
             width = img.width, height = img.height;
@@ -115,6 +116,7 @@ struct PixelStats {
             alpha.assign(size_t(width) * height, 0.0);
         }
         ++count;
+        totals.push_back(channel_sum(img, 0) + channel_sum(img, 1) + channel_sum(img, 2));
         for (int y = 0; y < height; ++y)
             for (int x = 0; x < width; ++x) {
                 const size_t p = size_t(y) * width + x;

@@ -397,7 +397,14 @@ TEST_F(GroomFiles, BadInputsAreClearErrors) {
     std::ofstream(bad) << "PointsPolygons [3] [0 1 7] \"P\" [0 0 0  1 0 0  0 0 1]\n";
     const auto bad_index = load_scalp(bad, mesh);
     ASSERT_TRUE(bad_index);
-    EXPECT_NE(bad_index->find("vertex index 7 out of range"), std::string::npos) << *bad_index;
+    EXPECT_NE(bad_index->find("bad.rib:1:1: vertex index 7 out of range (0..2)"), std::string::npos)
+        << *bad_index;
+
+    const std::string fractional = file("fractional.rib");
+    std::ofstream(fractional) << "PointsPolygons [3] [0 1 1.5] \"P\" [0 0 0  1 0 0  0 0 1]\n";
+    const auto fraction = load_scalp(fractional, mesh);
+    ASSERT_TRUE(fraction);
+    EXPECT_NE(fraction->find("must be integers"), std::string::npos) << *fraction;
 }
 
 }  // namespace

@@ -2,16 +2,15 @@
 // per-segment opacity; full spheres become exact spheres and everything else triangles within the
 // stated chord error; castshadows off and emitters add nothing; a tessellated concave surface does
 // not shadow itself when the ray names it, yet still shadows its own far wall.
+#include <gtest/gtest.h>
+
 #include "reyes/basis.h"
 #include "reyes/curves.h"
 #include "reyes/patches.h"
 #include "reyes/quadrics.h"
-#include "shading/occlusion.h"
-
 #include "reyes/util/hash.h"
 #include "reyes/util/transform.h"
-
-#include <gtest/gtest.h>
+#include "shading/occlusion.h"
 
 namespace tress {
 namespace {
@@ -32,7 +31,8 @@ CurvesDesc two_curves() {
     d.nvertices = {4, 7};
     d.cubic = true;
     d.basis = *named_basis("bezier");
-    for (int i = 0; i < 11; ++i) d.P.push_back(Vec3f(0.1f * i, std::sin(float(i)), 2.0f + 0.01f * i));
+    for (int i = 0; i < 11; ++i)
+        d.P.push_back(Vec3f(0.1f * i, std::sin(float(i)), 2.0f + 0.01f * i));
     d.width = {0.02f, 0.01f, 0.04f, 0.03f, 0.01f};  // varying: 2 + 3 values
     d.width_varying = true;
     PrimvarData os;
@@ -126,9 +126,9 @@ TEST(Occluders, CastShadowsOffAndEmittersAddNothing) {
 }
 
 TEST(Occluders, FullSpheresAreExactUnderSimilarities) {
-    const Mat4f m = glm::scale(glm::rotate(glm::translate(Mat4f(1.0f), Vec3f(1, 2, 3)), 0.7f,
-                                           Vec3f(1, 1, 0)),
-                               Vec3f(2.0f));
+    const Mat4f m =
+        glm::scale(glm::rotate(glm::translate(Mat4f(1.0f), Vec3f(1, 2, 3)), 0.7f, Vec3f(1, 1, 0)),
+                   Vec3f(2.0f));
     OccluderSet set;
     make_sphere(attributes(), 9, m, 1.5f, -1.5f, 1.5f, 360, {})->add_occluders(set);
     ASSERT_EQ(set.spheres.size(), 1u);
@@ -161,7 +161,8 @@ TEST(Occluders, TessellationStaysWithinItsStatedChordError) {
     for (const Vec3f& p : mesh.positions) EXPECT_NEAR(glm::length(p - Vec3f(0, 0, 5)), 2.0f, 1e-5f);
     for (size_t k = 0; k < mesh.indices.size(); k += 3) {
         const Vec3f c = (mesh.positions[mesh.indices[k]] + mesh.positions[mesh.indices[k + 1]] +
-                         mesh.positions[mesh.indices[k + 2]]) / 3.0f;
+                         mesh.positions[mesh.indices[k + 2]]) /
+                        3.0f;
         worst = std::max(worst, 2.0f - glm::length(c - Vec3f(0, 0, 5)));
     }
     EXPECT_GT(worst, 0.0f);
@@ -215,15 +216,16 @@ TEST(Occluders, ATessellatedBowlDoesNotShadowItselfButShadowsItsFarWall) {
         const float u = rng.next_float(), v = 0.05f + 0.5f * rng.next_float();
         const Vec3f p = surface.eval(u, v).P;
         const Vec3f inner = -p;  // toward the centre
-        const Vec3f up = glm::normalize(Vec3f(0.2f * (rng.next_float() - 0.5f), 0.2f * (rng.next_float() - 0.5f), 1.0f));
-        with_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner, uint64_t(77))) !=
-                    Color3f(1.0f);
-        without_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner, std::nullopt)) !=
-                       Color3f(1.0f);
+        const Vec3f up = glm::normalize(
+            Vec3f(0.2f * (rng.next_float() - 0.5f), 0.2f * (rng.next_float() - 0.5f), 1.0f));
+        with_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner,
+                                                         uint64_t(77))) != Color3f(1.0f);
+        without_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner,
+                                                            std::nullopt)) != Color3f(1.0f);
         // Across the bowl, horizontally: the far wall occludes even with the key.
         const Vec3f across = glm::normalize(Vec3f(-p.x, -p.y, 0.0f));
-        far_wall += scene->transmittance(make_shadow_ray(p, across, k_infinity, 0.0f, inner, uint64_t(77))) ==
-                    Color3f(0.0f);
+        far_wall += scene->transmittance(make_shadow_ray(p, across, k_infinity, 0.0f, inner,
+                                                         uint64_t(77))) == Color3f(0.0f);
     }
     EXPECT_EQ(with_key, 0);
     EXPECT_GT(without_key, n / 4);  // the tessellation error is real: the key is what fixes it

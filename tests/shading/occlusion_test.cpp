@@ -4,13 +4,13 @@
 // single-ray paths agreeing; invalid rays and empty sets.
 #include "shading/occlusion.h"
 
-#include "reyes/util/hash.h"
-#include "reyes/util/stats.h"
-
 #include <gtest/gtest.h>
 
 #include <array>
 #include <vector>
+
+#include "reyes/util/hash.h"
+#include "reyes/util/stats.h"
 
 namespace tress {
 namespace {
@@ -53,8 +53,8 @@ OccluderSet::Mesh uv_sphere(const Vec3f& c, float r, int nu, int nv) {
     for (int j = 0; j <= nv; ++j)
         for (int i = 0; i <= nu; ++i) {
             const float th = k_two_pi * i / nu, ph = k_pi * j / nv;
-            m.positions.push_back(c + r * Vec3f(std::sin(ph) * std::cos(th), std::sin(ph) * std::sin(th),
-                                                std::cos(ph)));
+            m.positions.push_back(c + r * Vec3f(std::sin(ph) * std::cos(th),
+                                                std::sin(ph) * std::sin(th), std::cos(ph)));
         }
     for (int j = 0; j < nv; ++j)
         for (int i = 0; i < nu; ++i) {
@@ -74,8 +74,8 @@ TEST(Occlusion, EmptySetBuildsNoScene) {
     std::string error = "stale";
     EXPECT_EQ(OcclusionScene::build(set, &error), nullptr);
     EXPECT_TRUE(error.empty());
-    set.meshes.push_back({});          // no triangles
-    set.curves.push_back({});          // no segments
+    set.meshes.push_back({});  // no triangles
+    set.curves.push_back({});  // no segments
     EXPECT_TRUE(set.empty());
     EXPECT_EQ(OcclusionScene::build(set, &error), nullptr);
     // Only invalid elements: nothing is built either.
@@ -100,7 +100,8 @@ TEST(Occlusion, OpaqueTriangleBlocksExactlyTheRaysCrossingIt) {
     EXPECT_EQ(scene->transmittance(Vec3f(0, 0, -1), Vec3f(0, 0, 1), 1.001f, 5.0f), Color3f(1.0f));
     // Both sides occlude, and an oblique ray is blocked where it crosses the quad.
     EXPECT_TRUE(blocked(*scene, Vec3f(0.0f, 0.0f, 1.0f), Vec3f(0, 0, -1), 2.0f));
-    EXPECT_TRUE(blocked(*scene, Vec3f(-1.9f, 0.0f, -1.0f), Vec3f(1, 0, 1), 3.0f));  // crosses x=-0.9
+    EXPECT_TRUE(
+        blocked(*scene, Vec3f(-1.9f, 0.0f, -1.0f), Vec3f(1, 0, 1), 3.0f));  // crosses x=-0.9
     EXPECT_FALSE(blocked(*scene, Vec3f(-2.1f, 0.0f, -1.0f), Vec3f(1, 0, 1), 3.0f));  // x=-1.1
 }
 
@@ -116,7 +117,8 @@ TEST(Occlusion, ExactSphereSilhouetteVersusItsTriangles) {
     for (int k = 0; k < 64; ++k) {
         const float a = k_two_pi * (k + 0.5f) / 64.0f;
         const Vec3f off(std::cos(a), std::sin(a), 0.0f);
-        const Vec3f o_in = c + 0.9995f * off - Vec3f(0, 0, 3), o_out = c + 1.0005f * off - Vec3f(0, 0, 3);
+        const Vec3f o_in = c + 0.9995f * off - Vec3f(0, 0, 3),
+                    o_out = c + 1.0005f * off - Vec3f(0, 0, 3);
         exact_inside += blocked(*s_exact, o_in, Vec3f(0, 0, 1), 6.0f);
         exact_outside += blocked(*s_exact, o_out, Vec3f(0, 0, 1), 6.0f);
         tess_inside += blocked(*s_tess, o_in, Vec3f(0, 0, 1), 6.0f);
@@ -186,20 +188,20 @@ TEST(Occlusion, HairRaysDoNotHitTheirOwnFibreButDoHitANeighbour) {
         const ShadowRay ray = make_shadow_ray(p, wi, k_infinity, width, Vec3f(0.0f), key);
         self_hits += scene->transmittance(ray) != Color3f(1.0f);
         // Toward the neighbour (3 widths away), not grazing: blocked.
-        const Vec3f to_neighbour = glm::normalize(Vec3f(0.3f * (rng.next_float() - 0.5f), 1.0f, 0.0f));
+        const Vec3f to_neighbour =
+            glm::normalize(Vec3f(0.3f * (rng.next_float() - 0.5f), 1.0f, 0.0f));
         if (std::abs(p.x + to_neighbour.x * 3 * width) < 0.95f) {
             ++neighbour_rays;
-            neighbour_hits += scene->transmittance(make_shadow_ray(p, to_neighbour, 1.0f, width,
-                                                                   Vec3f(0.0f), key)) ==
-                              Color3f(0.0f);
+            neighbour_hits += scene->transmittance(make_shadow_ray(
+                                  p, to_neighbour, 1.0f, width, Vec3f(0.0f), key)) == Color3f(0.0f);
         }
     }
     EXPECT_EQ(self_hits, 0);
     EXPECT_GT(neighbour_rays, 300);
     EXPECT_EQ(neighbour_hits, neighbour_rays);
     // The skip names one segment only: the other segment of the same strand still occludes.
-    const ShadowRay along = make_shadow_ray(Vec3f(0.5f, 0, -0.5f), Vec3f(0, 0, 1), 1.0f, 0.0f,
-                                            Vec3f(0.0f), key);
+    const ShadowRay along =
+        make_shadow_ray(Vec3f(0.5f, 0, -0.5f), Vec3f(0, 0, 1), 1.0f, 0.0f, Vec3f(0.0f), key);
     EXPECT_EQ(scene->transmittance(along), Color3f(0.0f));
     const ShadowRay skip_second = make_shadow_ray(Vec3f(0.5f, 0, -0.5f), Vec3f(0, 0, 1), 1.0f, 0.0f,
                                                   Vec3f(0.0f), occluder_key(11, 6));
@@ -239,7 +241,8 @@ TEST(Occlusion, APrimitiveCrossedTwiceIsCountedOnce) {
     c.opacity = {Color3f(op)};
     u_shape.curves.push_back(c);
     OccluderSet legs;
-    legs.curves.push_back(straight_strand(Vec3f(-0.4f, 0, 0), Vec3f(-0.4f, 1, 0), r, 1, Color3f(op)));
+    legs.curves.push_back(
+        straight_strand(Vec3f(-0.4f, 0, 0), Vec3f(-0.4f, 1, 0), r, 1, Color3f(op)));
     legs.curves.push_back(straight_strand(Vec3f(0.4f, 0, 0), Vec3f(0.4f, 1, 0), r, 2, Color3f(op)));
     const auto s_u = build(u_shape);
     const auto s_legs = build(legs);
@@ -251,7 +254,8 @@ TEST(Occlusion, APrimitiveCrossedTwiceIsCountedOnce) {
     glass.meshes.push_back(quad(0.0f, 4, Color3f(0.25f)));
     const auto s_glass = build(glass);
     for (float x : {-0.5f, 0.0f, 0.5f})  // the diagonal x = y
-        EXPECT_NEAR(s_glass->transmittance(Vec3f(x, x, -1), Vec3f(0, 0, 1), 0.0f, 2.0f).x, 0.75f, 1e-6f);
+        EXPECT_NEAR(s_glass->transmittance(Vec3f(x, x, -1), Vec3f(0, 0, 1), 0.0f, 2.0f).x, 0.75f,
+                    1e-6f);
 }
 
 // Traces `rays` through every path and checks they agree; returns {occluded, partial, clear}.
@@ -282,8 +286,9 @@ TEST(Occlusion, BatchPacketAndSingleRayPathsAgree) {
     for (int s = 0; s < 300; ++s) {
         const Vec3f a(rng.next_float() * 2 - 1, rng.next_float() * 2 - 1, rng.next_float() * 2 - 1);
         const Vec3f b = a + 0.5f * Vec3f(rng.next_float() - 0.5f, 1.0f, rng.next_float() - 0.5f);
-        OccluderSet::Curves c = straight_strand(a, b, 0.01f + 0.02f * rng.next_float(), s,
-                                                Color3f(0.2f + 0.8f * rng.next_float(), 0.5f, 0.3f));
+        OccluderSet::Curves c =
+            straight_strand(a, b, 0.01f + 0.02f * rng.next_float(), s,
+                            Color3f(0.2f + 0.8f * rng.next_float(), 0.5f, 0.3f));
         if (s % 3 == 0) c.opacity.clear();
         set.curves.push_back(c);
         c.opacity.clear();
@@ -294,11 +299,12 @@ TEST(Occlusion, BatchPacketAndSingleRayPathsAgree) {
     opaque_set.spheres.push_back({Vec3f(0.2f, 0.1f, 0.0f), 0.3f, Color3f(1.0f), 1000});
     std::vector<ShadowRay> rays;
     for (int k = 0; k < 1000; ++k) {
-        const Vec3f o(rng.next_float() * 3 - 1.5f, rng.next_float() * 3 - 1.5f, rng.next_float() * 3 - 1.5f);
-        const Vec3f d = glm::normalize(Vec3f(rng.next_float() - 0.5f, rng.next_float() - 0.5f,
-                                             rng.next_float() - 0.5f));
-        rays.push_back(make_shadow_ray(o, d, k % 2 ? 3.0f : k_infinity, 0.0f, Vec3f(0.0f),
-                                       std::nullopt));
+        const Vec3f o(rng.next_float() * 3 - 1.5f, rng.next_float() * 3 - 1.5f,
+                      rng.next_float() * 3 - 1.5f);
+        const Vec3f d = glm::normalize(
+            Vec3f(rng.next_float() - 0.5f, rng.next_float() - 0.5f, rng.next_float() - 0.5f));
+        rays.push_back(
+            make_shadow_ray(o, d, k % 2 ? 3.0f : k_infinity, 0.0f, Vec3f(0.0f), std::nullopt));
         if (k % 97 == 0) rays.back().origin.x = NAN;  // invalid rays mixed in
         // Skip keys in some streams only (the filter is on for those, off for the others).
         if (k % 89 == 0 || (k / 64) % 4 == 1)
@@ -369,25 +375,30 @@ TEST(Occlusion, ShadowRayHelperStopsShortOfTheLightAndLeavesSurfaces) {
         // Points on the floor far from the origin (large coordinates), rays up at any angle.
         const Vec3f p(big * (rng.next_float() - 0.5f), big * (rng.next_float() - 0.5f), 0.0f);
         const float a = k_two_pi * rng.next_float(), ct = 0.02f + 0.98f * rng.next_float();
-        const Vec3f wi(std::sqrt(1 - ct * ct) * std::cos(a), std::sqrt(1 - ct * ct) * std::sin(a), ct);
-        self += scene->transmittance(make_shadow_ray(p, wi, 1.0f, 0.0f, Vec3f(0, 0, 1), std::nullopt)) !=
-                Color3f(1.0f);
+        const Vec3f wi(std::sqrt(1 - ct * ct) * std::cos(a), std::sqrt(1 - ct * ct) * std::sin(a),
+                       ct);
+        self += scene->transmittance(make_shadow_ray(p, wi, 1.0f, 0.0f, Vec3f(0, 0, 1),
+                                                     std::nullopt)) != Color3f(1.0f);
     }
     EXPECT_EQ(self, 0);
     const Vec3f p(0.3f, 0.2f, 0.0f), light(0.1f, -0.4f, 2.0f);
     const float dist = glm::length(light - p);
-    const ShadowRay r = make_shadow_ray(p, (light - p) / dist, dist, 0.0f, Vec3f(0, 0, 1), std::nullopt);
+    const ShadowRay r =
+        make_shadow_ray(p, (light - p) / dist, dist, 0.0f, Vec3f(0, 0, 1), std::nullopt);
     EXPECT_LT(r.tfar, dist);
     EXPECT_GT(r.tfar, 0.999f * dist);
     EXPECT_EQ(scene->transmittance(r), Color3f(1.0f));
     // A light beyond the quad is blocked by it.
-    const ShadowRay far = make_shadow_ray(p, Vec3f(0, 0, 1), 3.0f, 0.0f, Vec3f(0, 0, 1), std::nullopt);
+    const ShadowRay far =
+        make_shadow_ray(p, Vec3f(0, 0, 1), 3.0f, 0.0f, Vec3f(0, 0, 1), std::nullopt);
     EXPECT_EQ(scene->transmittance(far), Color3f(0.0f));
     // A surface ray toward the back side leaves from the back side.
-    const ShadowRay back = make_shadow_ray(p, Vec3f(0, 0, -1), 1.0f, 0.0f, Vec3f(0, 0, 1), std::nullopt);
+    const ShadowRay back =
+        make_shadow_ray(p, Vec3f(0, 0, -1), 1.0f, 0.0f, Vec3f(0, 0, 1), std::nullopt);
     EXPECT_LT(back.origin.z, 0.0f);
     // Hair: tnear is two radii.
-    const ShadowRay hair = make_shadow_ray(p, Vec3f(0, 0, 1), 1.0f, 0.02f, Vec3f(0.0f), std::nullopt);
+    const ShadowRay hair =
+        make_shadow_ray(p, Vec3f(0, 0, 1), 1.0f, 0.02f, Vec3f(0.0f), std::nullopt);
     EXPECT_NEAR(hair.tnear, 0.02f, 1e-5f);
     EXPECT_EQ(hair.origin, p);
 }
@@ -401,9 +412,10 @@ TEST(Occlusion, StatisticsCountOccludersBuildTimeAndRays) {
     set.meshes.push_back(quad(0.0f, 1));
     set.spheres.push_back({Vec3f(0, 0, 5), 1.0f, Color3f(1.0f), 3});
     const auto scene = build(set);
-    ShadowRay rays[3] = {make_shadow_ray(Vec3f(0, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
-                         make_shadow_ray(Vec3f(5, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
-                         make_shadow_ray(Vec3f(NAN), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt)};
+    ShadowRay rays[3] = {
+        make_shadow_ray(Vec3f(0, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
+        make_shadow_ray(Vec3f(5, 0, -1), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt),
+        make_shadow_ray(Vec3f(NAN), Vec3f(0, 0, 1), 9.0f, 0.0f, Vec3f(0.0f), std::nullopt)};
     Color3f out[3];
     scene->transmittance(rays, 3, out);
     scene->transmittance(rays[0]);

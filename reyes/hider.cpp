@@ -13,11 +13,6 @@ const stats::Counter s_micropolygons("hider/micropolygons sampled");
 const stats::Counter s_sample_tests("hider/sample tests");
 const stats::Counter s_fragments("hider/transparent fragments");
 
-struct Triangle {
-    Vec2f a, b, c;
-    float area;  // twice the signed area
-};
-
 inline float edge(const Vec2f& a, const Vec2f& b, const Vec2f& p) {
     return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
 }
@@ -104,34 +99,57 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             if (px0 > px1 || py0 > py1 || !std::isfinite(xmin + xmax + ymin + ymax)) continue;
             ++mps;
             // Two triangles (a, b, c) and (a, c, d); the shared edge a-c belongs to the first.
-            const int tri[2][3] = {{ia, ib, ic}, {ia, ic, id}};
+            // Edge functions are set up once per triangle: w_k(p) = A_k p.x + B_k p.y + C_k,
+            // scaled so that the three sum to one inside (barycentrics).
+            struct Setup {
+                float A[3], B[3], C[3];
+                int v[3];
+                bool valid;
+            } tri[2] = {};
+            const int verts[2][3] = {{ia, ib, ic}, {ia, ic, id}};
             for (int t = 0; t < 2; ++t) {
-                const Vec2f a(g.raster[tri[t][0]]), b(g.raster[tri[t][1]]), c(g.raster[tri[t][2]]);
-                float area = edge(a, b, c);
-                if (area == 0.0f || !std::isfinite(area)) continue;
-                const float sign = area > 0.0f ? 1.0f : -1.0f;
-                area *= sign;
-                for (int py = py0; py <= py1; ++py)
-                    for (int px = px0; px <= px1; ++px)
-                        for (int s = 0; s < m_spp; ++s) {
-                            const int si = sample_index(px, py, s);
-                            const Vec2f p = m_pos[si];
-                            ++tests;
-                            // Barycentrics: w0 for a, w1 for b, w2 for c.
-                            const float w0 = sign * edge(b, c, p), w1 = sign * edge(c, a, p),
-                                        w2 = sign * edge(a, b, p);
-                            if (w0 < 0.0f || w1 < 0.0f || w2 < 0.0f) continue;
-                            if (t == 1 && w1 == 0.0f) continue;  // on edge a-c: first triangle's
-                            const float l0 = w0 / area, l1 = w1 / area, l2 = w2 / area;
-                            const float z = l0 * g.raster[tri[t][0]].z + l1 * g.raster[tri[t][1]].z +
-                                            l2 * g.raster[tri[t][2]].z;
+                const Vec2f a(g.raster[verts[t][0]]), b(g.raster[verts[t][1]]), c(g.raster[verts[t][2]]);
+                const float area = edge(a, b, c);
+                Setup& st = tri[t];
+                st.valid = area != 0.0f && std::isfinite(area);
+                if (!st.valid) continue;
+                const float inv = 1.0f / area;
+                const Vec2f p[3] = {a, b, c};
+                for (int k = 0; k < 3; ++k) {
+                    // Barycentric of vertex k: edge function of the opposite edge (k+1, k+2).
+                    const Vec2f& e0 = p[(k + 1) % 3];
+                    const Vec2f& e1 = p[(k + 2) % 3];
+                    st.A[k] = -(e1.y - e0.y) * inv;
+                    st.B[k] = (e1.x - e0.x) * inv;
+                    st.C[k] = ((e1.y - e0.y) * e0.x - (e1.x - e0.x) * e0.y) * inv;
+                    st.v[k] = verts[t][k];
+                }
+            }
+            if (!tri[0].valid && !tri[1].valid) continue;
+            for (int py = py0; py <= py1; ++py)
+                for (int px = px0; px <= px1; ++px) {
+                    const int base = sample_index(px, py, 0);
+                    for (int s = 0; s < m_spp; ++s) {
+                        const int si = base + s;
+                        const Vec2f p = m_pos[si];
+                        if (p.x < xmin || p.x > xmax || p.y < ymin || p.y > ymax) continue;
+                        ++tests;
+                        for (int t = 0; t < 2; ++t) {
+                            const Setup& st = tri[t];
+                            if (!st.valid) continue;
+                            const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
+                            const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
+                            const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
+                            if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
+                            // On the shared edge a-c (vertex b's barycentric is 0 in the first
+                            // triangle, vertex d's... in the second it is c's opposite): first wins.
+                            if (t == 1 && l2 == 0.0f) continue;
+                            const int v0 = st.v[0], v1 = st.v[1], v2 = st.v[2];
+                            const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
                             if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si])
-                                continue;
-                            auto lerp3 = [&](const std::vector<Color3f>& v) {
-                                return l0 * v[tri[t][0]] + l1 * v[tri[t][1]] + l2 * v[tri[t][2]];
-                            };
-                            const Color3f Ci = lerp3(g.Ci);
-                            const Color3f Oi = g.opaque ? Color3f(1.0f) : lerp3(g.Oi);
+                                break;
+                            const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+                            const Color3f Oi = g.opaque ? Color3f(1.0f) : l0 * g.Oi[v0] + l1 * g.Oi[v1] + l2 * g.Oi[v2];
                             const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
                             float* dst;
                             if (opaque) {
@@ -149,11 +167,12 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                                 dst += 6;
                             }
                             for (int k = 0; k < stride; ++k)
-                                dst[k] = l0 * g.aov[size_t(tri[t][0]) * stride + k] +
-                                         l1 * g.aov[size_t(tri[t][1]) * stride + k] +
-                                         l2 * g.aov[size_t(tri[t][2]) * stride + k];
+                                dst[k] = l0 * g.aov[size_t(v0) * stride + k] + l1 * g.aov[size_t(v1) * stride + k] +
+                                         l2 * g.aov[size_t(v2) * stride + k];
+                            break;  // a sample lies in at most one of the two triangles
                         }
-            }
+                    }
+                }
         }
     s_micropolygons.add(mps);
     s_sample_tests.add(tests);

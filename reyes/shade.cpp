@@ -137,10 +137,42 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
                 lit.kind = LitMaterial::Kind::lambert;
                 lit.albedo = material.diffuse_color;
             }
-            std::vector<Vec3f> wo(n);
-            for (int k = 0; k < n; ++k) wo[k] = camera.view_vector(grid.P[k]);
-            const std::vector<HairParams> per_vertex = hair ? vertex_hair_params(grid, material)
-                                                            : std::vector<HairParams>{};
+            // A ribbon one micropolygon across is shaded once per row, at its centre line: both
+            // edges of a thin strand see the same light, and this halves the rays.
+            const bool centre_line = hair && grid.nu == 2;
+            const int m = centre_line ? grid.nv : n;
+            std::vector<Vec3f> P(m), wo(m);
+            std::vector<Color3f> Cs(m);
+            std::vector<uint64_t> ids(m);
+            std::vector<int> row_of(n);
+            for (int k = 0; k < m; ++k) {
+                if (centre_line) {
+                    const int a = grid.index(0, k), c = grid.index(1, k);
+                    P[k] = 0.5f * (grid.P[a] + grid.P[c]);
+                    Cs[k] = 0.5f * (grid.Cs[a] + grid.Cs[c]);
+                    ids[k] = grid.id[a];
+                    row_of[a] = row_of[c] = k;
+                } else {
+                    P[k] = grid.P[k];
+                    Cs[k] = grid.Cs[k];
+                    ids[k] = grid.id[k];
+                    row_of[k] = k;
+                }
+                wo[k] = camera.view_vector(P[k]);
+            }
+            std::vector<Vec3f> T, N;
+            std::vector<float> width;
+            if (centre_line) {
+                T.resize(m), N.resize(m), width.resize(m);
+                for (int k = 0; k < m; ++k) {
+                    const int a = grid.index(0, k);
+                    T[k] = grid.T[a], N[k] = grid.N[a], width[k] = grid.width[a];
+                }
+            }
+            std::vector<HairParams> per_vertex = hair ? vertex_hair_params(grid, material)
+                                                      : std::vector<HairParams>{};
+            if (centre_line && !per_vertex.empty())
+                for (int k = 0; k < m; ++k) per_vertex[k] = per_vertex[grid.index(0, k)];
             std::vector<int> lights;
             scene.lights.reachable(grid.bound(), lights);
             const std::vector<int>& on = grid.attributes->lights;
@@ -148,23 +180,29 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
                                         [&](int i) { return std::find(on.begin(), on.end(), i) == on.end(); }),
                          lights.end());
             ShadingBatch b;
-            b.count = n;
-            b.P = grid.P.data();
-            b.N = grid.N.data();
-            b.T = hair ? grid.T.data() : nullptr;
-            b.width = hair ? grid.width.data() : nullptr;
+            b.count = m;
+            b.P = P.data();
+            b.N = centre_line ? N.data() : grid.N.data();
+            b.T = hair ? (centre_line ? T.data() : grid.T.data()) : nullptr;
+            b.width = hair ? (centre_line ? width.data() : grid.width.data()) : nullptr;
             b.wo = wo.data();
             // Matte multiplies Kd by the colour; PxrDiffuse's diffuseColor stands alone; hair
             // takes Cs as a tint of the light that passed through the fibre (TT, TRT).
-            b.tint = material.kind == SurfaceKind::diffuse ? nullptr : grid.Cs.data();
-            b.id = grid.id.data();
+            b.tint = material.kind == SurfaceKind::diffuse ? nullptr : Cs.data();
+            b.id = ids.data();
             b.hair = per_vertex.empty() ? nullptr : per_vertex.data();
             if (hair && grid.has_occluder_key) b.skip_key = grid.occluder_key;
             b.lights = lights;
             b.light_samples = grid.attributes->light_samples;
             b.bsdf_samples = grid.attributes->bsdf_samples;
-            ctx.integrator->shade(lit, b, ctx.lighting, out.Ci.data(),
-                                  ctx.aov_floats ? out.aov.data() : nullptr);
+            std::vector<Color3f> Ci(m);
+            std::vector<float> aov(size_t(m) * ctx.aov_floats, 0.0f);
+            ctx.integrator->shade(lit, b, ctx.lighting, Ci.data(), ctx.aov_floats ? aov.data() : nullptr);
+            for (int k = 0; k < n; ++k) {
+                out.Ci[k] = Ci[row_of[k]];
+                std::copy_n(&aov[size_t(row_of[k]) * ctx.aov_floats], ctx.aov_floats,
+                            &out.aov[size_t(k) * ctx.aov_floats]);
+            }
             break;
         }
     }

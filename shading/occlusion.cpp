@@ -556,6 +556,11 @@ Color3f OcclusionScene::transmittance(const Vec3f& origin, const Vec3f& dir, flo
 }
 
 void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* results) const {
+    transmittance_stream(rays, count, results, RayCoherence::incoherent);
+}
+
+void OcclusionScene::transmittance_single(const ShadowRay* rays, int count,
+                                          Color3f* results) const {
     const FlushToZeroScope ftz;
     int64_t invalid = 0;
     for (int i = 0; i < count; ++i) {

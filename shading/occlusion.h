@@ -120,14 +120,15 @@ class OcclusionScene {
     /// The same for origin + t dir, t in (tnear, tfar), without a skip key.
     Color3f transmittance(const Vec3f& origin, const Vec3f& dir, float tnear, float tfar) const;
     /// A batch (e.g. one grid's rays toward one light): results[i] = transmittance(rays[i]).
-    /// Traced one rtcOccluded1 call per ray, which measured as fast as or faster than Embree
-    /// streams and packets on this machine for incoherent and grid-coherent hair rays
-    /// (docs/occlusion.md); FTZ/DAZ and the statistics are set once per batch.
+    /// Traced as rtcOccluded1M streams of 64 rays with the incoherent flag, which measured
+    /// fastest or within noise of the best on this machine for incoherent and grid-coherent hair
+    /// rays (docs/occlusion.md). FTZ/DAZ and the statistics are handled once per batch.
     void transmittance(const ShadowRay* rays, int count, Color3f* results) const;
-    /// The same batch as rtcOccluded1M streams of 64 rays; coherence picks Embree's traversal
-    /// flag. Kept for the benchmark and for re-measuring on other machines.
+    /// The batch as rtcOccluded1M streams of 64 rays; coherence picks Embree's traversal flag.
     void transmittance_stream(const ShadowRay* rays, int count, Color3f* results,
                               RayCoherence coherence = RayCoherence::incoherent) const;
+    /// The batch as one rtcOccluded1 call per ray (kept for the benchmark).
+    void transmittance_single(const ShadowRay* rays, int count, Color3f* results) const;
     /// The same batch as 8-wide packets (rtcOccluded8), kept for the benchmark.
     void transmittance_packets(const ShadowRay* rays, int count, Color3f* results,
                                RayCoherence coherence) const;

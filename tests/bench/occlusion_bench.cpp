@@ -166,7 +166,7 @@ void trace(benchmark::State& state, std::vector<ShadowRay> rays) {
             const int m = std::min(k_batch, n - b);
             switch (static_cast<Path>(state.range(0))) {
                 case single:
-                    h.scene->transmittance(&rays[b], m, &out[b]);
+                    h.scene->transmittance_single(&rays[b], m, &out[b]);
                     break;
                 case stream_incoherent:
                     h.scene->transmittance_stream(&rays[b], m, &out[b]);

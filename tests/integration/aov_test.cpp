@@ -4,24 +4,26 @@
 // hair, with the integrator's non-finite counter at 0; the lobe AOVs plus diffuse, and the
 // per-light AOVs, each sum to the beauty on covered pixels up to float rounding; and the lit image
 // is bitwise the same for 1 and 2 threads.
-#include "integration_helpers.h"
-
 #include <cstring>
+
+#include "integration_helpers.h"
 
 namespace tress::test {
 namespace {
 
-const std::vector<std::string> k_aovs = {"lobe_R", "lobe_TT",    "lobe_TRT", "lobe_G",
-                                         "diffuse", "unshadowed", "samples",  "light_studio",
-                                         "light_key"};
+const std::vector<std::string> k_aovs = {"lobe_R",  "lobe_TT",      "lobe_TRT",
+                                         "lobe_G",  "diffuse",      "unshadowed",
+                                         "samples", "light_studio", "light_key"};
 
 /// Strands leaving the head straight at the camera (the central one exactly along the view ray)
 /// and strands at a few degrees from it, opaque.
 std::string end_on_scene(const std::string& lights) {
     std::string rib =
-        "Format 32 32 1\nProjection \"perspective\" \"fov\" 20\nPixelSamples 2 2\nWorldBegin\n" + lights +
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" 20\nPixelSamples 2 2\nWorldBegin\n" +
+        lights +
         "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
-        "AttributeBegin\nTranslate 0 0 4\nSurface \"matte\"\nSphere 0.8 -0.8 0.8 360\nAttributeEnd\n"
+        "AttributeBegin\nTranslate 0 0 4\nSurface \"matte\"\nSphere 0.8 -0.8 0.8 "
+        "360\nAttributeEnd\n"
         "AttributeBegin\nBxdf \"hair\" \"h\"\nCurves \"cubic\" [4 4 4 4 4] \"nonperiodic\" \"P\" [";
     const float offsets[5][2] = {{0, 0}, {0.01f, 0}, {0, -0.02f}, {0.1f, 0.05f}, {-0.15f, 0.1f}};
     for (const auto& o : offsets)
@@ -98,12 +100,15 @@ TEST(Aovs, LobesPlusDiffuseAndPerLightSumToBeauty) {
                     for (int c = 0; c < 3; ++c) {
                         const float beauty = img.at(x, y, c);
                         double lobes = 0.0, lobes_abs = 0.0, lights = 0.0, lights_abs = 0.0;
-                        for (const char* a : {"lobe_R", "lobe_TT", "lobe_TRT", "lobe_G", "diffuse"}) {
-                            const float v = img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
+                        for (const char* a :
+                             {"lobe_R", "lobe_TT", "lobe_TRT", "lobe_G", "diffuse"}) {
+                            const float v =
+                                img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
                             lobes += v, lobes_abs += std::abs(v);
                         }
                         for (const char* a : {"light_studio", "light_key"}) {
-                            const float v = img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
+                            const float v =
+                                img.at(x, y, channel(img, fmt::format("{}.{}", a, rgb[c])));
                             lights += v, lights_abs += std::abs(v);
                         }
                         // Float rounding: a few ulps of the summands, accumulated over the
@@ -116,7 +121,8 @@ TEST(Aovs, LobesPlusDiffuseAndPerLightSumToBeauty) {
                 }
             EXPECT_GT(covered, 200) << name;
             // Both lights and both kinds of material contribute (the test is not vacuous).
-            for (const char* a : {"lobe_R.R", "lobe_TT.R", "diffuse.R", "light_studio.R", "light_key.R"})
+            for (const char* a :
+                 {"lobe_R.R", "lobe_TT.R", "diffuse.R", "light_studio.R", "light_key.R"})
                 EXPECT_GT(channel_sum(img, channel(img, a)), 1e-3) << a;
         }
 }
@@ -127,7 +133,8 @@ TEST(Determinism, OneAndTwoThreadsGiveBitwiseIdenticalLitImages) {
         const Image a = render_rib(rib, 1, with_aovs(s));
         const Image b = render_rib(rib, 2, with_aovs(s));
         ASSERT_EQ(a.pixels.size(), b.pixels.size());
-        EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << s;
+        EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)))
+            << s;
         EXPECT_GT(channel_sum(a, 0), 1.0) << "the scene is lit";
     }
 }

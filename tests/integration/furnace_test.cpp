@@ -6,17 +6,17 @@
 // comparing two resolutions. Lambert: Ci must be the albedo (exactly for the cosine-sampled BSDF
 // strategy, within the estimator's measured noise for the others). Tolerances come from the
 // spread of independent seeds, never from guesses.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
 #include "lights/light_factory.h"
 #include "lights/light_list.h"
 #include "reyes/util/stats.h"
 #include "shading/hair_sadeghi.h"
 #include "shading/integrator.h"
 #include "support/sphere_quadrature.h"
-
-#include <gtest/gtest.h>
-
-#include <cmath>
-#include <vector>
 
 namespace tress::test {
 namespace {
@@ -27,7 +27,8 @@ namespace {
 constexpr int k_seeds = 32;
 constexpr float k_t_critical = 4.48f;
 
-constexpr Strategy k_strategies[] = {Strategy::mis, Strategy::light, Strategy::bsdf, Strategy::uniform};
+constexpr Strategy k_strategies[] = {Strategy::mis, Strategy::light, Strategy::bsdf,
+                                     Strategy::uniform};
 
 LightList white_furnace() {
     EnvironmentLightDesc d;  // no map: constant lightColor * intensity
@@ -47,21 +48,26 @@ double composite(const F& f, double a, double b, int panels) {
     const double w = (b - a) / panels;
     for (int p = 0; p < panels; ++p) {
         const double lo = a + p * w, h = 0.5 * w, m = lo + h;
-        for (size_t i = 0; i < gl.nodes.size(); ++i) sum += gl.weights[i] * h * f(m + h * gl.nodes[i]);
+        for (size_t i = 0; i < gl.nodes.size(); ++i)
+            sum += gl.weights[i] * h * f(m + h * gl.nodes[i]);
     }
     return sum;
 }
 
-/// Integral of channel c of f(wi) cos_term(wi) over the sphere for one hair shading point.
-double hair_reflectance(const SadeghiHair& hair, int c, int panels) {
+/// Integral of channel c of f(wi) cos_term(wi) L(wi) over the sphere for one hair shading point
+/// (L = 1 without an environment).
+double hair_reflectance(const SadeghiHair& hair, int c, int panels,
+                        const EnvironmentLight* env = nullptr) {
     const double pi = 3.14159265358979323846;
     return composite(
         [&](double theta) {
             return std::cos(theta) * composite(
                                          [&](double phi) {
-                                             const Vec3f wi = hair.direction(float(theta), float(phi));
+                                             const Vec3f wi =
+                                                 hair.direction(float(theta), float(phi));
                                              const SadeghiHair::Eval e = hair.eval(wi);
-                                             return double(e.f[c]) * double(e.cos_term);
+                                             const double L = env ? env->radiance(wi)[c] : 1.0;
+                                             return double(e.f[c]) * double(e.cos_term) * L;
                                          },
                                          -pi, pi, panels);
         },
@@ -90,12 +96,12 @@ struct Vertices {
 /// Tangents and view directions from head-on to grazing (tangent 0.5 degrees from wo).
 Vertices hair_vertices() {
     Vertices v;
-    v.add({0, 0, 0}, {0, 0, 1}, {0, 1, 0}, {0, 0, 1});                   // theta_r = 0
-    v.add({1, 0, 0}, {0, 0, 1}, {0, 1, 0.3f}, {0.2f, 0.1f, 1});          // mild incline
-    v.add({0, 1, 0}, {0, 0, 1}, {1, 1, 1}, {0, 0, 1});                   // 35 degrees
-    v.add({0, 0, 1}, {0, 0, 1}, {0.2f, 0.3f, -1}, {0, 0, 1});            // theta_r ~ -70 deg
+    v.add({0, 0, 0}, {0, 0, 1}, {0, 1, 0}, {0, 0, 1});           // theta_r = 0
+    v.add({1, 0, 0}, {0, 0, 1}, {0, 1, 0.3f}, {0.2f, 0.1f, 1});  // mild incline
+    v.add({0, 1, 0}, {0, 0, 1}, {1, 1, 1}, {0, 0, 1});           // 35 degrees
+    v.add({0, 0, 1}, {0, 0, 1}, {0.2f, 0.3f, -1}, {0, 0, 1});    // theta_r ~ -70 deg
     const float g = std::tan(radians(0.5f));
-    v.add({2, 0, 0}, {0, 0, 1}, {g, 0, 1}, {0, 0, 1});                   // grazing
+    v.add({2, 0, 0}, {0, 0, 1}, {g, 0, 1}, {0, 0, 1});  // grazing
     return v;
 }
 
@@ -120,7 +126,8 @@ SeedStats run_seeds(const LightList& lights, const LitMaterial& m, const Vertice
     SeedStats out;
     for (int i = 0; i < count; ++i) {
         const Color3f mean = sum[i] / float(seeds);
-        const Color3f var = glm::max((sum2[i] - float(seeds) * mean * mean) / float(seeds - 1), Color3f(0.0f));
+        const Color3f var =
+            glm::max((sum2[i] - float(seeds) * mean * mean) / float(seeds - 1), Color3f(0.0f));
         out.mean.push_back(mean);
         out.stderr_.push_back(glm::sqrt(var / float(seeds)));
     }
@@ -150,7 +157,8 @@ TEST(Furnace, HairInWhiteEnvironmentIntegratesSCosOverTheSphere) {
     for (size_t i = 0; i < v.P.size(); ++i) {
         const SadeghiHair hair(m.hair, v.T[i], v.wo[i]);
         for (int c = 0; c < 3; ++c) {
-            const double coarse = hair_reflectance(hair, c, 32), fine = hair_reflectance(hair, c, 64);
+            const double coarse = hair_reflectance(hair, c, 32),
+                         fine = hair_reflectance(hair, c, 64);
             ASSERT_NEAR(coarse, fine, 1e-4 * fine) << "vertex " << i << " channel " << c;
             ref[i][c] = float(fine);
             EXPECT_GT(fine, 0.01);
@@ -164,7 +172,8 @@ TEST(Furnace, HairInWhiteEnvironmentIntegratesSCosOverTheSphere) {
                 // The test has teeth only if the noise is small next to the value.
                 EXPECT_LT(st.stderr_[i][c], 0.02f * ref[i][c]) << to_string(s) << " vertex " << i;
                 // Student t test at the critical value below, plus float rounding of the sum.
-                EXPECT_NEAR(st.mean[i][c], ref[i][c], k_t_critical * st.stderr_[i][c] + 1e-5f * ref[i][c])
+                EXPECT_NEAR(st.mean[i][c], ref[i][c],
+                            k_t_critical * st.stderr_[i][c] + 1e-5f * ref[i][c])
                     << to_string(s) << " vertex " << i << " channel " << c;
             }
     }
@@ -179,8 +188,8 @@ TEST(Furnace, LambertInWhiteEnvironmentReturnsItsAlbedo) {
     Vertices v;
     v.add({0, 0, 0}, {0, 0, 1}, {0, 1, 0}, {0, 0, 1});
     v.add({1, 0, 0}, {0, 1, 1}, {0, 1, 0}, {0, 0, 1});
-    v.add({0, 1, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, -1});   // wo in the tangent plane
-    v.add({0, 0, 1}, {0, 0, -1}, {0, 1, 0}, {0, 0, 1});   // back-facing normal: flipped to wo
+    v.add({0, 1, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, -1});     // wo in the tangent plane
+    v.add({0, 0, 1}, {0, 0, -1}, {0, 1, 0}, {0, 0, 1});     // back-facing normal: flipped to wo
     v.add({2, 0, 0}, {0, 0, 1}, {0, 1, 0}, {1, 0, 1e-3f});  // grazing view
     const std::vector<int> all = {0};
     // The cosine-sampled BSDF strategy is exact: each sample carries f cos / pdf = albedo.
@@ -199,6 +208,52 @@ TEST(Furnace, LambertInWhiteEnvironmentReturnsItsAlbedo) {
             for (int c = 0; c < 3; ++c) {
                 EXPECT_LT(st.stderr_[i][c], 0.02f * m.albedo[c]) << to_string(s);
                 EXPECT_NEAR(st.mean[i][c], m.albedo[c], k_t_critical * st.stderr_[i][c] + 2e-6f)
+                    << to_string(s) << " vertex " << i << " channel " << c;
+            }
+    }
+}
+
+TEST(Furnace, HairUnderTheStudioMapMatchesQuadrature) {
+    // Not a furnace: the studio HDR map, nearest-texel radiance. The light-sampling strategies
+    // (mis: compensated table + ISHair; light: full table) must reproduce the quadrature of
+    // S cos L. bsdf and uniform are left out: their estimates are heavy-tailed under the map's
+    // small bright source (measured: 3% standard error at 8192 samples).
+    EnvironmentLightDesc d;
+    d.map_path = std::string(TRESS_SCENES) + "/assets/hdri/studio.exr";
+    auto built = make_environment_light(d);
+    ASSERT_TRUE(built) << built.error;
+    const EnvironmentLight* env = built.light.get();
+    std::vector<std::unique_ptr<Light>> list;
+    list.push_back(std::move(built.light));
+    const LightList lights(std::move(list));
+    LitMaterial m;
+    m.kind = LitMaterial::Kind::hair;
+    m.hair = resolve(HairArtistParams{});
+    Vertices v;
+    // One vertex: for others tried (tangent (1, 0.2, 0), wo (0, 1, 0.4)) the quadrature of the
+    // discontinuous map had not converged to 0.5% at 256 x 256 panels.
+    v.add({0, 0, 0}, {0, 0, 1}, {0, 1, 0.3f}, {0.2f, 0.1f, 1});
+    std::vector<Color3f> ref(v.P.size());
+    std::vector<Color3f> quad_err(v.P.size());
+    for (size_t i = 0; i < v.P.size(); ++i) {
+        const SadeghiHair hair(m.hair, v.T[i], v.wo[i]);
+        for (int c = 0; c < 3; ++c) {
+            // The nearest-texel map is discontinuous: the error is bounded by the change between
+            // two resolutions, which must itself be small.
+            const double coarse = hair_reflectance(hair, c, 128, env),
+                         fine = hair_reflectance(hair, c, 256, env);
+            ASSERT_NEAR(coarse, fine, 5e-3 * fine) << "vertex " << i;
+            ref[i][c] = float(fine);
+            quad_err[i][c] = float(2.0 * std::abs(coarse - fine));
+        }
+    }
+    for (Strategy s : {Strategy::mis, Strategy::light}) {
+        const SeedStats st = run_seeds(lights, m, v, s, 512, 16);
+        for (size_t i = 0; i < v.P.size(); ++i)
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_LT(st.stderr_[i][c], 0.01f * ref[i][c]) << to_string(s);
+                // t(15 dof), two-sided 1e-4: 5.24.
+                EXPECT_NEAR(st.mean[i][c], ref[i][c], 5.24f * st.stderr_[i][c] + quad_err[i][c])
                     << to_string(s) << " vertex " << i << " channel " << c;
             }
     }

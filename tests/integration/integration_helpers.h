@@ -4,17 +4,17 @@
 // and the integrator's non-finite counter.
 #pragma once
 
-#include "reyes/image.h"
-#include "reyes/render.h"
-#include "reyes/scene_builder.h"
-#include "reyes/util/stats.h"
-
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <string>
 #include <vector>
+
+#include "reyes/image.h"
+#include "reyes/render.h"
+#include "reyes/scene_builder.h"
+#include "reyes/util/stats.h"
 
 namespace tress::test {
 
@@ -44,27 +44,32 @@ inline int64_t nonfinite_contributions() {
 }
 
 /// The studio HDR map shipped with the scenes.
-inline std::string studio_map() { return std::string(TRESS_SCENES) + "/assets/hdri/studio.exr"; }
+inline std::string studio_map() {
+    return std::string(TRESS_SCENES) + "/assets/hdri/studio.exr";
+}
 
 /// Light blocks for hair_scene(). `shadows` false sets "int shadows" [0] on the light.
 inline std::string constant_dome(float intensity, bool shadows = true) {
-    return fmt::format("Light \"PxrDomeLight\" \"dome\" \"float intensity\" [{}] \"color lightColor\" "
-                       "[1 1 1] \"int camera\" [0] \"int shadows\" [{}]\n",
-                       intensity, shadows ? 1 : 0);
+    return fmt::format(
+        "Light \"PxrDomeLight\" \"dome\" \"float intensity\" [{}] \"color lightColor\" "
+        "[1 1 1] \"int camera\" [0] \"int shadows\" [{}]\n",
+        intensity, shadows ? 1 : 0);
 }
 inline std::string studio_dome(bool shadows = true) {
-    return fmt::format("AttributeBegin\nRotate -90 1 0 0\nLight \"PxrDomeLight\" \"studio\" \"string "
-                       "lightColorMap\" \"{}\" \"int camera\" [0] \"int shadows\" [{}]\nAttributeEnd\n",
-                       studio_map(), shadows ? 1 : 0);
+    return fmt::format(
+        "AttributeBegin\nRotate -90 1 0 0\nLight \"PxrDomeLight\" \"studio\" \"string "
+        "lightColorMap\" \"{}\" \"int camera\" [0] \"int shadows\" [{}]\nAttributeEnd\n",
+        studio_map(), shadows ? 1 : 0);
 }
 /// A size x size rectangle light at `pos` (camera space), aimed at the origin's side (-Z of the
 /// camera space turned to face the head), invisible to the camera.
 inline std::string rect_light(float intensity, float size, bool shadows = true) {
     // Up and to the left of the head, facing it: light-space +Z points from the light to (0,0,4).
-    return fmt::format("AttributeBegin\nTranslate -1.5 1.5 2.5\nRotate 45 0 1 0\nRotate 35 1 0 0\n"
-                       "Scale {} {} 1\nLight \"PxrRectLight\" \"key\" \"float intensity\" [{}] "
-                       "\"int twoSided\" [1] \"int camera\" [0] \"int shadows\" [{}]\nAttributeEnd\n",
-                       size, size, intensity, shadows ? 1 : 0);
+    return fmt::format(
+        "AttributeBegin\nTranslate -1.5 1.5 2.5\nRotate 45 0 1 0\nRotate 35 1 0 0\n"
+        "Scale {} {} 1\nLight \"PxrRectLight\" \"key\" \"float intensity\" [{}] "
+        "\"int twoSided\" [1] \"int camera\" [0] \"int shadows\" [{}]\nAttributeEnd\n",
+        size, size, intensity, shadows ? 1 : 0);
 }
 
 /// `strands` cubic curves growing out of a matte head sphere (radius 0.8 at z = 4, camera space)
@@ -72,16 +77,20 @@ inline std::string rect_light(float intensity, float size, bool shadows = true) 
 /// `hair_extra` is RIB inserted in the hair's attribute block (e.g. visibility, Opacity).
 inline std::string hair_scene(const std::string& lights, int res, int strands, int samples = 4,
                               int pixel_samples = 2, const std::string& hair_extra = "") {
-    std::string rib = fmt::format("Format {0} {0} 1\nProjection \"perspective\" \"fov\" 32\n"
-                                  "PixelSamples {1} {1}\nPixelFilter \"box\" 1 1\n"
-                                  "Option \"limits\" \"bucketsize\" [16 16]\nWorldBegin\n",
-                                  res, pixel_samples);
+    std::string rib = fmt::format(
+        "Format {0} {0} 1\nProjection \"perspective\" \"fov\" 32\n"
+        "PixelSamples {1} {1}\nPixelFilter \"box\" 1 1\n"
+        "Option \"limits\" \"bucketsize\" [16 16]\nWorldBegin\n",
+        res, pixel_samples);
     rib += lights;
-    rib += fmt::format("Attribute \"tress\" \"int lightsamples\" [{0}] \"int bsdfsamples\" [{0}]\n", samples);
-    rib += "AttributeBegin\nTranslate 0 0 4\nSurface \"matte\" \"Kd\" [0.7]\nColor [0.8 0.6 0.5]\n"
-           "Sphere 0.8 -0.8 0.8 360\nAttributeEnd\n";
-    rib += "AttributeBegin\nTranslate 0 0 4\nBxdf \"hair\" \"h\" \"color colorR\" [0.9 0.8 0.7] "
-           "\"color colorTT\" [0.8 0.5 0.3] \"color colorTRT\" [0.7 0.4 0.2] \"float glint\" [1.5]\n";
+    rib += fmt::format("Attribute \"tress\" \"int lightsamples\" [{0}] \"int bsdfsamples\" [{0}]\n",
+                       samples);
+    rib +=
+        "AttributeBegin\nTranslate 0 0 4\nSurface \"matte\" \"Kd\" [0.7]\nColor [0.8 0.6 0.5]\n"
+        "Sphere 0.8 -0.8 0.8 360\nAttributeEnd\n";
+    rib +=
+        "AttributeBegin\nTranslate 0 0 4\nBxdf \"hair\" \"h\" \"color colorR\" [0.9 0.8 0.7] "
+        "\"color colorTT\" [0.8 0.5 0.3] \"color colorTRT\" [0.7 0.4 0.2] \"float glint\" [1.5]\n";
     rib += hair_extra;
     rib += "Curves \"cubic\" [";
     for (int i = 0; i < strands; ++i) rib += "4 ";
@@ -105,9 +114,9 @@ inline std::string hair_scene(const std::string& lights, int res, int strands, i
 /// Per-pixel mean and variance of the R, G, B channels over K renders (Welford).
 struct PixelStats {
     int width = 0, height = 0, count = 0;
-    std::vector<double> mean, m2;   // 3 per pixel
-    std::vector<double> alpha;      // mean coverage
-    std::vector<double> totals;     // per render: sum of R + G + B over the image
+    std::vector<double> mean, m2;  // 3 per pixel
+    std::vector<double> alpha;     // mean coverage
+    std::vector<double> totals;    // per render: sum of R + G + B over the image
     void add(const Image& img) {
         if (count == 0) {
             width = img.width, height = img.height;

@@ -5,10 +5,10 @@
 // sphere's cone are disjoint). Umbra pixels must be exactly 0, fully lit pixels bitwise-equal to
 // the render without the occluder's shadow, and switching shadows off (on the occluder or on the
 // light) must give that render exactly. Hair in front of a matte head darkens it.
-#include "integration_helpers.h"
-
 #include <algorithm>
 #include <cstring>
+
+#include "integration_helpers.h"
 
 namespace tress::test {
 namespace {
@@ -23,10 +23,12 @@ std::string shadow_scene(const std::string& sphere_attrs, const std::string& lig
     return fmt::format(
         "Format {0} {0} 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples 2 2\n"
         "PixelFilter \"box\" 1 1\nWorldBegin\n"
-        "AttributeBegin\nTranslate {1} 0 {8}\nScale {2} {2} 1\nLight \"PxrRectLight\" \"key\" \"float "
+        "AttributeBegin\nTranslate {1} 0 {8}\nScale {2} {2} 1\nLight \"PxrRectLight\" \"key\" "
+        "\"float "
         "intensity\" [250] \"int twoSided\" [1] \"int camera\" [0] {3}\nAttributeEnd\n"
         "Attribute \"tress\" \"int lightsamples\" [8] \"int bsdfsamples\" [8]\n"
-        "AttributeBegin\nSurface \"matte\" \"Kd\" [1]\nPolygon \"P\" [-3 -3 {4} 3 -3 {4} 3 3 {4} -3 3 {4}]\n"
+        "AttributeBegin\nSurface \"matte\" \"Kd\" [1]\nPolygon \"P\" [-3 -3 {4} 3 -3 {4} 3 3 {4} "
+        "-3 3 {4}]\n"
         "AttributeEnd\n"
         "AttributeBegin\n{5}Translate {9} 0 {6}\nSphere {7} "
         "-{7} {7} 360\nAttributeEnd\nWorldEnd\n",
@@ -73,7 +75,8 @@ int classify(int px, int py) {
 
 TEST(Shadows, SphereCastsTheAnalyticUmbraOnAPlane) {
     const Image shadowed = render_rib(shadow_scene(""));
-    const Image no_cast = render_rib(shadow_scene("Attribute \"visibility\" \"int transmission\" [0]\n"));
+    const Image no_cast =
+        render_rib(shadow_scene("Attribute \"visibility\" \"int transmission\" [0]\n"));
     const Image light_off = render_rib(shadow_scene("", "\"int shadows\" [0]"));
     int umbra = 0, lit = 0;
     double lit_mean = 0.0;
@@ -86,7 +89,8 @@ TEST(Shadows, SphereCastsTheAnalyticUmbraOnAPlane) {
                     // Without the shadow the same point is brightly lit.
                     EXPECT_GT(no_cast.at(x, y, c), 0.3f) << x << " " << y;
                 } else if (cls == 2) {
-                    EXPECT_EQ(shadowed.at(x, y, c), no_cast.at(x, y, c)) << "lit pixel " << x << " " << y;
+                    EXPECT_EQ(shadowed.at(x, y, c), no_cast.at(x, y, c))
+                        << "lit pixel " << x << " " << y;
                 }
             }
             umbra += cls == 1, lit += cls == 2;
@@ -98,7 +102,8 @@ TEST(Shadows, SphereCastsTheAnalyticUmbraOnAPlane) {
     EXPECT_GT(lit_mean / std::max(lit, 1), 0.3);
     // Shadows off on the light: no ray is traced, and the image is exactly the occluder-less one.
     ASSERT_EQ(light_off.pixels.size(), no_cast.pixels.size());
-    EXPECT_EQ(0, std::memcmp(light_off.pixels.data(), no_cast.pixels.data(), no_cast.pixels.size() * 4));
+    EXPECT_EQ(
+        0, std::memcmp(light_off.pixels.data(), no_cast.pixels.data(), no_cast.pixels.size() * 4));
 }
 
 TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {
@@ -107,8 +112,8 @@ TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {
     const std::string light = rect_light(6.0f, 1.5f);
     const std::string rib = hair_scene(light, 48, 40, 8, 2);
     const Image with = render_rib(rib);
-    const Image without =
-        render_rib(hair_scene(light, 48, 40, 8, 2, "Attribute \"visibility\" \"int transmission\" [0]\n"));
+    const Image without = render_rib(
+        hair_scene(light, 48, 40, 8, 2, "Attribute \"visibility\" \"int transmission\" [0]\n"));
     std::string bald = rib;
     const size_t c0 = bald.find("Curves"), c1 = bald.find("\"constantwidth\" 0.02");
     ASSERT_NE(c0, std::string::npos);
@@ -119,9 +124,11 @@ TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {
     for (int y = 0; y < with.height; ++y)
         for (int x = 0; x < with.width; ++x) {
             for (int c = 0; c < 3; ++c)  // same samples, each multiplied by a transmittance <= 1
-                EXPECT_LE(with.at(x, y, c), without.at(x, y, c) * (1.0f + 1e-6f) + 1e-9f) << x << " " << y;
+                EXPECT_LE(with.at(x, y, c), without.at(x, y, c) * (1.0f + 1e-6f) + 1e-9f)
+                    << x << " " << y;
             bool head_only = head.at(x, y, 3) > 0.0f;
-            for (int c = 0; c < 4; ++c) head_only = head_only && head.at(x, y, c) == without.at(x, y, c);
+            for (int c = 0; c < 4; ++c)
+                head_only = head_only && head.at(x, y, c) == without.at(x, y, c);
             if (!head_only) continue;
             ++head_pixels;
             sum_with += with.at(x, y, 0), sum_without += without.at(x, y, 0);

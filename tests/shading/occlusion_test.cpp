@@ -261,8 +261,9 @@ TEST(Occlusion, APrimitiveCrossedTwiceIsCountedOnce) {
 // Traces `rays` through every path and checks they agree; returns {occluded, partial, clear}.
 std::array<int, 3> compare_paths(const OcclusionScene& scene, const std::vector<ShadowRay>& rays) {
     const int n = static_cast<int>(rays.size());
-    std::vector<Color3f> single(n), batch(n), stream(n), coherent(n), packets(n);
+    std::vector<Color3f> single(n), loop(n), batch(n), stream(n), coherent(n), packets(n);
     for (int k = 0; k < n; ++k) single[k] = scene.transmittance(rays[k]);
+    scene.transmittance_single(rays.data(), n, loop.data());
     scene.transmittance(rays.data(), n, batch.data());
     scene.transmittance_stream(rays.data(), n, stream.data());
     scene.transmittance_stream(rays.data(), n, coherent.data(), RayCoherence::coherent);
@@ -270,7 +271,8 @@ std::array<int, 3> compare_paths(const OcclusionScene& scene, const std::vector<
     std::array<int, 3> outcomes{0, 0, 0};
     for (int k = 0; k < n; ++k) {
         for (int c = 0; c < 3; ++c) {
-            EXPECT_EQ(batch[k][c], single[k][c]) << k;
+            EXPECT_EQ(loop[k][c], single[k][c]) << k;
+            EXPECT_NEAR(batch[k][c], single[k][c], 1e-6f) << k;
             EXPECT_NEAR(stream[k][c], single[k][c], 1e-6f) << k;
             EXPECT_NEAR(coherent[k][c], single[k][c], 1e-6f) << k;
             EXPECT_NEAR(packets[k][c], single[k][c], 1e-6f) << k;

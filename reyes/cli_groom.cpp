@@ -101,17 +101,8 @@ void add_groom_command(CLI::App& app, int* exit_code) {
     cmd->add_option("--batch", o.curves_per_request, "Curves per Curves request")
         ->capture_default_str();
     cmd->add_flag("--gzip", args->gzip, "Write gzip-compressed RIB");
-    cmd->callback([args, exit_code, cmd] {
-        std::string command = "tress groom";
-        for (const std::string& a : cmd->remaining_for_passthrough()) command += " " + a;
-        for (const CLI::Option* opt : cmd->get_options()) {
-            if (opt->count() == 0 || opt->get_name() == "--help") continue;
-            command += " " + opt->get_name();
-            if (opt->get_type_size() != 0)
-                for (const std::string& r : opt->as<std::vector<std::string>>()) command += " " + r;
-        }
-        *exit_code = run_groom(*args, command);
-    });
+    // The header of the written RIB records the command exactly as it was typed.
+    cmd->callback([args, exit_code] { *exit_code = run_groom(*args, command_line()); });
 }
 
 }  // namespace tress::cli

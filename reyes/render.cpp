@@ -206,6 +206,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         tbb::enumerable_thread_specific<Local> locals;
         arena.execute([&] {
             tbb::parallel_for(size_t(0), scene.primitives.size(), [&](size_t i) {
+                // Camera-invisible primitives still cast shadows (the occlusion scene has them).
+                if (!scene.primitives[i]->attributes().camera_visible) return;
                 Local& l = locals.local();
                 collector.collect(*scene.primitives[i], l.leaves, l.owned);
             });

@@ -140,18 +140,19 @@ TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {
     EXPECT_GT(darker, 10);
 }
 
-TEST(Visibility, CameraInvisibleObjectsAreHidden) {
-    // BUG (reyes): Attribute "visibility" "int camera" [0] is parsed into
-    // Attributes::camera_visible (reyes/scene_builder.cpp:361, :442) but nothing in the pipeline
-    // reads it (grep camera_visible reyes/: no consumer in render.cpp, hider.cpp, shade.cpp), so
-    // the object is still seen by the camera. Evidence: this render covers the sphere's ~150
-    // pixels instead of 0. The shadow tests above work around it.
-    GTEST_SKIP() << "Attribute \"visibility\" \"int camera\" [0] is ignored by the pipeline";
+TEST(Visibility, CameraInvisibleObjectsAreHiddenButCastShadows) {
+    // Attribute "visibility" "int camera" [0]: the camera does not see the object.
     const Image img = render_rib(fmt::format(
         "Format 32 32 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nWorldBegin\n"
         "Surface \"constant\"\nAttribute \"visibility\" \"int camera\" [0]\nTranslate 0 0 3\n"
         "Sphere 0.5 -0.5 0.5 360\nWorldEnd\n"));
     EXPECT_EQ(channel_sum(img, 3), 0.0);
+    // ...but it still shadows: the umbra scene with the sphere hidden from the camera keeps its
+    // shadow where the visible sphere would have been seen.
+    const Image hidden = render_rib(shadow_scene("Attribute \"visibility\" \"int camera\" [0]\n"));
+    const Image no_cast = render_rib(shadow_scene("Attribute \"visibility\" \"int camera\" [0]\n"
+                                                  "Attribute \"visibility\" \"int transmission\" [0]\n"));
+    EXPECT_LT(channel_sum(hidden, 0), channel_sum(no_cast, 0) * 0.99);
 }
 
 }  // namespace

@@ -41,8 +41,5 @@ endif()
 function(tress_folder_library name folder)
   file(GLOB sources CONFIGURE_DEPENDS ${folder}/*.cpp)
   list(FILTER sources EXCLUDE REGEX "/main\\.cpp$")
-  if(NOT sources)
-    set(sources ${PROJECT_SOURCE_DIR}/cmake/empty.cpp)  # a stage still being written
-  endif()
   add_library(${name} STATIC ${sources})
 endfunction()

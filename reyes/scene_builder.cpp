@@ -80,6 +80,14 @@ void SceneBuilder::handle(const rib::Request& r) {
         warn_unused(r);
         return;
     }
+    if (r.name == "Procedural" && r.args[0].string() == "DelayedReadArchive") {
+        // Read at once: the bound only matters to renderers that defer loading.
+        const std::string& file = r.args[1].string();
+        const std::string path = m_reader.resolve_path(file, r.loc, "archive");
+        if (path.empty()) error(r, fmt::format("archive \"{}\" not found", file));
+        else m_reader.read_file(path, *this);
+        return;
+    }
     static const char* const k_ignored[] = {
         "Atmosphere", "Displacement", "Interior", "Exterior", "Imager", "Integrator", "Pattern",
         "DisplayFilter", "SampleFilter", "Hider", "PixelVariance", "DepthOfField", "Shutter",

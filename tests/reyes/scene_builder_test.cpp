@@ -1,0 +1,110 @@
+// The scene builder: graphics state, blocks, transforms, materials, lights and archives.
+#include "render_helpers.h"
+
+#include "reyes/scene_builder.h"
+
+#include <filesystem>
+#include <fstream>
+
+namespace tress::test {
+namespace {
+
+struct Loaded {
+    bool ok;
+    Scene scene;
+    std::vector<Diagnostic> diagnostics;
+};
+
+Loaded load(const std::string& rib, const std::string& name = "t.rib") {
+    Loaded l;
+    Diagnostics diag;
+    diag.set_print(false);
+    l.ok = load_scene_string(rib, name, SceneOverrides{}, diag, l.scene);
+    l.diagnostics = diag.all();
+    return l;
+}
+
+bool has(const Loaded& l, const std::string& text) {
+    for (const Diagnostic& d : l.diagnostics)
+        if (d.str().find(text) != std::string::npos) return true;
+    return false;
+}
+
+TEST(SceneBuilder, UnbalancedBlocksAreLocatedErrors) {
+    const Loaded l = load("WorldBegin\nAttributeBegin\nTransformEnd\nWorldEnd\n");
+    EXPECT_FALSE(l.ok);
+    EXPECT_TRUE(has(l, "t.rib:3:1: error: TransformEnd closes AttributeBegin opened at t.rib:2:1 [TransformEnd]"));
+    EXPECT_TRUE(has(l, "t.rib:2:1: error: AttributeBegin is never closed [AttributeBegin]"));
+    const Loaded m = load("WorldBegin\n");
+    EXPECT_TRUE(has(m, "t.rib:1:1: error: WorldBegin is never closed"));
+}
+
+TEST(SceneBuilder, TransformsComposeLikeRISpec) {
+    // Translate then Scale: the object is scaled first, then translated.
+    const Loaded l = load("WorldBegin\nTranslate 1 2 3\nScale 2 2 2\nSurface \"constant\"\n"
+                          "Sphere 1 -1 1 360\nWorldEnd\n");
+    ASSERT_TRUE(l.ok);
+    ASSERT_EQ(l.scene.primitives.size(), 1u);
+    const Bounds3f b = l.scene.primitives[0]->bound();
+    EXPECT_NEAR(b.centre().x, 1.0f, 1e-4f);
+    EXPECT_NEAR(b.centre().y, 2.0f, 1e-4f);
+    EXPECT_NEAR(b.centre().z, 3.0f, 1e-4f);
+    EXPECT_NEAR(b.diagonal().x, 4.0f, 1e-3f);
+}
+
+TEST(SceneBuilder, UnknownShadersAndRequestsWarnOnceAndFallBack) {
+    const Loaded l = load("WorldBegin\nSurface \"plastic\"\nSurface \"plastic\"\nAtmosphere \"fog\"\n"
+                          "Atmosphere \"fog\"\nWorldEnd\n");
+    EXPECT_TRUE(l.ok);
+    int plastic = 0, fog = 0;
+    for (const Diagnostic& d : l.diagnostics) {
+        plastic += d.message.find("\"plastic\" is not built in") != std::string::npos;
+        fog += d.message.find("Atmosphere is not supported") != std::string::npos;
+    }
+    EXPECT_EQ(plastic, 1);
+    EXPECT_EQ(fog, 1);
+}
+
+TEST(SceneBuilder, HairParametersAreRangeCheckedWithLocations) {
+    const Loaded l = load("WorldBegin\nBxdf \"hair\" \"h\" \"float betaR\" [60]\nWorldEnd\n");
+    EXPECT_TRUE(has(l, "t.rib:2:1: warning:")) << (l.diagnostics.empty() ? "" : l.diagnostics[0].str());
+}
+
+TEST(SceneBuilder, DelayedReadArchiveIsReadRelativeToTheScene) {
+    const auto dir = std::filesystem::temp_directory_path() / ("tress_dra_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir / "child.rib") << "Sphere 1 -1 1 360\n";
+    std::ofstream(dir / "main.rib") << "WorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n"
+                                       "Procedural \"DelayedReadArchive\" [\"child.rib\"] [-1 1 -1 1 -1 1]\n"
+                                       "Procedural \"DelayedReadArchive\" [\"missing.rib\"] [-1 1 -1 1 -1 1]\nWorldEnd\n";
+    Diagnostics diag;
+    diag.set_print(false);
+    Scene scene;
+    EXPECT_FALSE(load_scene((dir / "main.rib").string(), SceneOverrides{}, diag, scene));
+    EXPECT_EQ(scene.primitives.size(), 1u);
+    bool missing = false;
+    for (const Diagnostic& d : diag.all()) missing |= d.message.find("\"missing.rib\" not found") != std::string::npos;
+    EXPECT_TRUE(missing);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(SceneBuilder, LightSourceIsAttributeScopedAndLightIsGlobal) {
+    const Loaded l = load(
+        "WorldBegin\nAttributeBegin\nLightSource \"envlight\" 1 \"color lightcolor\" [1 1 1]\nAttributeEnd\n"
+        "AttributeBegin\nLight \"PxrDomeLight\" \"dome\"\nAttributeEnd\n"
+        "Surface \"matte\"\nSphere 1 -1 1 360\nIlluminate 1 1\nSphere 1 -1 1 360\nWorldEnd\n");
+    ASSERT_TRUE(l.ok);
+    ASSERT_EQ(l.scene.lights.size(), 2);
+    ASSERT_EQ(l.scene.primitives.size(), 2u);
+    EXPECT_EQ(l.scene.primitives[0]->attributes().lights, std::vector<int>{1});
+    EXPECT_EQ(l.scene.primitives[1]->attributes().lights, (std::vector<int>{1, 0}));
+}
+
+TEST(SceneBuilder, GeometryOutsideTheWorldIsAnError) {
+    const Loaded l = load("Sphere 1 -1 1 360\nWorldBegin\nWorldEnd\n");
+    EXPECT_FALSE(l.ok);
+    EXPECT_TRUE(has(l, "t.rib:1:1: error: Sphere outside the world block [Sphere]"));
+}
+
+}  // namespace
+}  // namespace tress::test

@@ -166,6 +166,14 @@ int run_render(const RenderArgs& a) {
                      stats::peak_memory_bytes() / (1024.0 * 1024.0));
         std::fprintf(stderr, "  %-44s %14.3f s\n  %-44s %14.3f s\n", "time/load", seconds(t1 - t0),
                      "time/render", seconds(t2 - t1));
+        auto value = [&](const char* name) {
+            auto it = snap.find(name);
+            return it == snap.end() ? 0.0 : static_cast<double>(it->second.value);
+        };
+        const double pixels = std::max(1.0, double(image.width) * image.height);
+        std::fprintf(stderr, "  %-44s %16.0f\n  %-44s %16.2f\n", "derived/micropolygons per second",
+                     value("hider/micropolygons sampled") / std::max(seconds(t2 - t1), 1e-9),
+                     "derived/shaded vertices per pixel", value("shading/vertices shaded") / pixels);
         for (const auto& [key, n] : diag.repeated())
             std::fprintf(stderr, "  warning repeated %d more times: %s\n", n, key.c_str());
     }

@@ -28,19 +28,22 @@ float sinc1(float x, float r) {
     return sinc(x) * sinc(x / r);
 }
 
-}  // namespace
-
-float PixelFilter::eval(float x, float y) const {
-    const float rx = radius_x(), ry = radius_y();
+float profile(FilterKind kind, float x, float r) {
     switch (kind) {
-        case FilterKind::box: return box1(x, rx) * box1(y, ry);
-        case FilterKind::triangle: return triangle1(x, rx) * triangle1(y, ry);
-        case FilterKind::gaussian: return gaussian1(x, rx) * gaussian1(y, ry);
-        case FilterKind::catmull_rom: return catmull_rom1(x, rx) * catmull_rom1(y, ry);
-        case FilterKind::sinc: return sinc1(x, rx) * sinc1(y, ry);
+        case FilterKind::box: return box1(x, r);
+        case FilterKind::triangle: return triangle1(x, r);
+        case FilterKind::gaussian: return gaussian1(x, r);
+        case FilterKind::catmull_rom: return catmull_rom1(x, r);
+        case FilterKind::sinc: return sinc1(x, r);
     }
     return 0.0f;
 }
+
+}  // namespace
+
+float PixelFilter::eval(float x, float y) const { return eval_x(x) * eval_y(y); }
+float PixelFilter::eval_x(float x) const { return profile(kind, x, radius_x()); }
+float PixelFilter::eval_y(float y) const { return profile(kind, y, radius_y()); }
 
 double PixelFilter::integral() const {
     constexpr int n = 2000;

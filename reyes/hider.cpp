@@ -13,6 +13,10 @@ const stats::Counter s_micropolygons("hider/micropolygons sampled");
 const stats::Counter s_sample_tests("hider/sample tests");
 const stats::Counter s_fragments("hider/transparent fragments");
 
+// Relative bound on the rounding error of one edge-function evaluation A x + B y + C (a few
+// float roundings of terms no larger than |A x| + |B y| + |C|), with a wide safety factor.
+constexpr float k_edge_margin = 1e-5f;
+
 inline float edge(const Vec2f& a, const Vec2f& b, const Vec2f& p) {
     return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
 }
@@ -25,7 +29,9 @@ BucketHider::BucketHider(const HiderSettings& settings, int x0, int y0, int x1, 
       m_y0(y0),
       m_x1(x1),
       m_y1(y1),
-      m_spp(std::max(1, settings.samples_x) * std::max(1, settings.samples_y)),
+      m_sx(std::max(1, settings.samples_x)),
+      m_sy(std::max(1, settings.samples_y)),
+      m_spp(m_sx * m_sy),
       m_channels(4 + settings.aov_floats) {
     const int npix = (x1 - x0) * (y1 - y0);
     const int n = npix * m_spp;
@@ -66,22 +72,44 @@ bool BucketHider::occluded(const Bounds2f& raster, float zmin) const {
     return true;
 }
 
-void BucketHider::update_pixel_depths(const Bounds2f& raster) {
-    const int px0 = std::max(m_x0, static_cast<int>(std::floor(raster.min.x)));
-    const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(raster.max.x)));
-    const int py0 = std::max(m_y0, static_cast<int>(std::floor(raster.min.y)));
-    const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(raster.max.y)));
-    for (int py = py0; py <= py1; ++py)
-        for (int px = px0; px <= px1; ++px) {
-            float zmax = 0.0f;
-            for (int s = 0; s < m_spp; ++s) zmax = std::max(zmax, m_z[sample_index(px, py, s)]);
-            m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] = zmax;
-        }
+void BucketHider::update_pixel_depth(int px, int py) {
+    const int base = sample_index(px, py, 0);
+    float zmax = 0.0f;
+    for (int s = 0; s < m_spp; ++s) zmax = std::max(zmax, m_z[base + s]);
+    m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] = zmax;
+}
+
+bool BucketHider::write_hit(const ShadedGrid& g, uint32_t order, int si, const int v[3], float l0,
+                            float l1, float l2) {
+    const int v0 = v[0], v1 = v[1], v2 = v[2];
+    const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
+    if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si]) return false;
+    const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+    const Color3f Oi = g.opaque ? Color3f(1.0f) : l0 * g.Oi[v0] + l1 * g.Oi[v1] + l2 * g.Oi[v2];
+    const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
+    const int stride = g.aov_stride;
+    float* dst;
+    if (opaque) {
+        m_z[si] = z;
+        dst = &m_value[size_t(si) * m_channels];
+        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
+        dst += 4;
+    } else {
+        const uint32_t offset = static_cast<uint32_t>(m_fragment_values.size());
+        m_fragments.push_back({si, z, order, offset});
+        m_fragment_values.resize(offset + 6 + stride);
+        dst = &m_fragment_values[offset];
+        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z;
+        dst[3] = Oi.x, dst[4] = Oi.y, dst[5] = Oi.z;
+        dst += 6;
+    }
+    for (int k = 0; k < stride; ++k)
+        dst[k] = l0 * g.aov[size_t(v0) * stride + k] + l1 * g.aov[size_t(v1) * stride + k] +
+                 l2 * g.aov[size_t(v2) * stride + k];
+    return opaque;
 }
 
 void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
-    const int stride = g.aov_stride;
-    const int nvalues = 6 + stride;
     int64_t tests = 0, mps = 0;
     for (int j = 0; j + 1 < g.nv; ++j)
         for (int i = 0; i + 1 < g.nu; ++i) {
@@ -90,8 +118,10 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             const Vec3f& rb = g.raster[ib];
             const Vec3f& rc = g.raster[ic];
             const Vec3f& rd = g.raster[id];
-            const float xmin = std::min({ra.x, rb.x, rc.x, rd.x}), xmax = std::max({ra.x, rb.x, rc.x, rd.x});
-            const float ymin = std::min({ra.y, rb.y, rc.y, rd.y}), ymax = std::max({ra.y, rb.y, rc.y, rd.y});
+            const float xmin = std::min({ra.x, rb.x, rc.x, rd.x});
+            const float xmax = std::max({ra.x, rb.x, rc.x, rd.x});
+            const float ymin = std::min({ra.y, rb.y, rc.y, rd.y});
+            const float ymax = std::max({ra.y, rb.y, rc.y, rd.y});
             const int px0 = std::max(m_x0, static_cast<int>(std::floor(xmin)));
             const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(xmax)));
             const int py0 = std::max(m_y0, static_cast<int>(std::floor(ymin)));
@@ -102,13 +132,14 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             // Edge functions are set up once per triangle: w_k(p) = A_k p.x + B_k p.y + C_k,
             // scaled so that the three sum to one inside (barycentrics).
             struct Setup {
-                float A[3], B[3], C[3];
+                float A[3], B[3], C[3], M[3];
                 int v[3];
                 bool valid;
             } tri[2] = {};
             const int verts[2][3] = {{ia, ib, ic}, {ia, ic, id}};
             for (int t = 0; t < 2; ++t) {
-                const Vec2f a(g.raster[verts[t][0]]), b(g.raster[verts[t][1]]), c(g.raster[verts[t][2]]);
+                const Vec2f a(g.raster[verts[t][0]]), b(g.raster[verts[t][1]]);
+                const Vec2f c(g.raster[verts[t][2]]);
                 const float area = edge(a, b, c);
                 Setup& st = tri[t];
                 st.valid = area != 0.0f && std::isfinite(area);
@@ -126,57 +157,71 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                 }
             }
             if (!tri[0].valid && !tri[1].valid) continue;
-            for (int py = py0; py <= py1; ++py)
+            // Bound on the rounding error of an edge function evaluated anywhere in the bound.
+            const float xabs = std::max(std::abs(xmin), std::abs(xmax));
+            const float yabs = std::max(std::abs(ymin), std::abs(ymax));
+            for (Setup& st : tri)
+                for (int k = 0; st.valid && k < 3; ++k)
+                    st.M[k] = k_edge_margin * (std::abs(st.A[k]) * xabs + std::abs(st.B[k]) * yabs +
+                                               std::abs(st.C[k]));
+            for (int py = py0; py <= py1; ++py) {
+                const float ylo = std::max(float(py), ymin), yhi = std::min(float(py + 1), ymax);
                 for (int px = px0; px <= px1; ++px) {
-                    const int base = sample_index(px, py, 0);
-                    for (int s = 0; s < m_spp; ++s) {
-                        const int si = base + s;
-                        const Vec2f p = m_pos[si];
-                        if (p.x < xmin || p.x > xmax || p.y < ymin || p.y > ymax) continue;
-                        ++tests;
-                        for (int t = 0; t < 2; ++t) {
-                            const Setup& st = tri[t];
-                            if (!st.valid) continue;
-                            const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
-                            const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
-                            const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
-                            if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
-                            // On the shared edge a-c (vertex b's barycentric is 0 in the first
-                            // triangle, vertex d's... in the second it is c's opposite): first wins.
-                            if (t == 1 && l2 == 0.0f) continue;
-                            const int v0 = st.v[0], v1 = st.v[1], v2 = st.v[2];
-                            const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
-                            if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si])
-                                break;
-                            const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
-                            const Color3f Oi = g.opaque ? Color3f(1.0f) : l0 * g.Oi[v0] + l1 * g.Oi[v1] + l2 * g.Oi[v2];
-                            const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
-                            float* dst;
-                            if (opaque) {
-                                m_z[si] = z;
-                                dst = &m_value[size_t(si) * m_channels];
-                                dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
-                                dst += 4;
-                            } else {
-                                const uint32_t offset = static_cast<uint32_t>(m_fragment_values.size());
-                                m_fragments.push_back({si, z, order, offset});
-                                m_fragment_values.resize(offset + nvalues);
-                                dst = &m_fragment_values[offset];
-                                dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z;
-                                dst[3] = Oi.x, dst[4] = Oi.y, dst[5] = Oi.z;
-                                dst += 6;
-                            }
-                            for (int k = 0; k < stride; ++k)
-                                dst[k] = l0 * g.aov[size_t(v0) * stride + k] + l1 * g.aov[size_t(v1) * stride + k] +
-                                         l2 * g.aov[size_t(v2) * stride + k];
-                            break;  // a sample lies in at most one of the two triangles
+                    // A pixel's samples lie in its closed square; clipped to the micropolygon's
+                    // bound, a triangle whose edge function is negative over the whole rectangle
+                    // (beyond rounding) covers none of them, and is not tested sample by sample.
+                    const float xlo = std::max(float(px), xmin);
+                    const float xhi = std::min(float(px + 1), xmax);
+                    bool live[2];
+                    for (int t = 0; t < 2; ++t) {
+                        const Setup& st = tri[t];
+                        live[t] = st.valid;
+                        for (int k = 0; live[t] && k < 3; ++k) {
+                            const float emax = st.A[k] * (st.A[k] > 0.0f ? xhi : xlo) +
+                                               st.B[k] * (st.B[k] > 0.0f ? yhi : ylo) + st.C[k];
+                            if (emax + st.M[k] < 0.0f) live[t] = false;
                         }
                     }
+                    if (!live[0] && !live[1]) continue;
+                    // Only the strata the clipped rectangle overlaps can hold a covered sample
+                    // (sample s = j sx + i lies in [i, i+1]/sx x [j, j+1]/sy of the pixel, up to
+                    // the rounding of its position, which eps covers).
+                    const float eps_x = 1e-3f + 1e-6f * float(m_sx) * float(px + 2);
+                    const float eps_y = 1e-3f + 1e-6f * float(m_sy) * float(py + 2);
+                    const int i0 = std::max(0, int(std::floor((xlo - px) * m_sx - eps_x)));
+                    const int i1 = std::min(m_sx - 1, int(std::floor((xhi - px) * m_sx + eps_x)));
+                    const int j0 = std::max(0, int(std::floor((ylo - py) * m_sy - eps_y)));
+                    const int j1 = std::min(m_sy - 1, int(std::floor((yhi - py) * m_sy + eps_y)));
+                    const int base = sample_index(px, py, 0);
+                    bool wrote_opaque = false;
+                    for (int j = j0; j <= j1; ++j) {
+                        for (int s = j * m_sx + i0; s <= j * m_sx + i1; ++s) {
+                            const int si = base + s;
+                            const Vec2f p = m_pos[si];
+                            if (p.x < xmin || p.x > xmax || p.y < ymin || p.y > ymax) continue;
+                            ++tests;
+                            for (int t = 0; t < 2; ++t) {
+                                const Setup& st = tri[t];
+                                if (!live[t]) continue;
+                                const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
+                                const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
+                                const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
+                                if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
+                                // On the shared edge a-c (vertex b's barycentric is 0 in the first
+                                // triangle, vertex d's... in the second it is c's opposite): first
+                                // wins.
+                                if (t == 1 && l2 == 0.0f) continue;
+                                wrote_opaque |= write_hit(g, order, si, st.v, l0, l1, l2);
+                                break;  // a sample lies in at most one of the two triangles
+                            }
+                        }
+                    }
+                    if (wrote_opaque) update_pixel_depth(px, py);
                 }
+            }
         }
     s_micropolygons.add(mps);
     s_sample_tests.add(tests);
-    if (g.opaque) update_pixel_depths(g.raster_bound);
 }
 
 void BucketHider::resolve() {

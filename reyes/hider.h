@@ -56,14 +56,20 @@ private:
     int sample_index(int px, int py, int s) const {
         return ((py - m_y0) * (m_x1 - m_x0) + (px - m_x0)) * m_spp + s;
     }
-    void update_pixel_depths(const Bounds2f& raster);
+    /// Recomputes the farthest opaque depth over the samples of pixel (px, py).
+    void update_pixel_depth(int px, int py);
+    /// Depth-tests the point with barycentrics (l0, l1, l2) of the grid's vertices v against
+    /// sample si and stores it (opaque hit or transparent fragment); true when an opaque hit was
+    /// stored.
+    bool write_hit(const ShadedGrid& g, uint32_t order, int si, const int v[3], float l0, float l1,
+                   float l2);
 
     HiderSettings m_settings;
-    int m_x0, m_y0, m_x1, m_y1, m_spp, m_channels;
+    int m_x0, m_y0, m_x1, m_y1, m_sx, m_sy, m_spp, m_channels;  // m_sx x m_sy strata per pixel
     std::vector<Vec2f> m_pos;
     std::vector<float> m_z;            // nearest opaque depth per sample
     std::vector<float> m_value;        // opaque value per sample, then the resolved value
-    std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples
+    std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples, kept exact
     struct Fragment {
         int sample;
         float z;

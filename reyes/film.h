@@ -1,6 +1,8 @@
 // The film: reconstructs pixels from a bucket's resolved samples with the pixel filter (a
 // weighted average over the samples within the filter's support, Mitchell and Netravali style
 // normalisation), applies Exposure, and writes them into the image at the crop-window position.
+// The filter is separable, so its two 1-D factors are tabulated once per bucket for every sample
+// and pixel offset; their product is bit-identical to PixelFilter::eval.
 #pragma once
 
 #include "reyes/filter.h"

@@ -17,6 +17,12 @@ const stats::Counter s_fragments("hider/transparent fragments");
 // float roundings of terms no larger than |A x| + |B y| + |C|), with a wide safety factor.
 constexpr float k_edge_margin = 1e-5f;
 
+// The stratum-lattice index floor(v) of a scaled coordinate, clamped to the strata of pixels
+// [p - 1, p + 1] (so a huge coordinate never overflows the conversion).
+inline int stratum(float v, int p, int n) {
+    return static_cast<int>(std::floor(std::clamp(v, float((p - 1) * n), float((p + 2) * n))));
+}
+
 inline float edge(const Vec2f& a, const Vec2f& b, const Vec2f& p) {
     return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
 }
@@ -164,6 +170,17 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                 for (int k = 0; st.valid && k < 3; ++k)
                     st.M[k] = k_edge_margin * (std::abs(st.A[k]) * xabs + std::abs(st.B[k]) * yabs +
                                                std::abs(st.C[k]));
+            // Only the strata the bound overlaps can hold a covered sample: sample s = j sx + i
+            // of pixel (px, py) lies in column px sx + i and row py sy + j of the stratum lattice,
+            // up to the rounding of its position, which the margins cover.
+            const float mx = 1e-3f + 1e-6f * float(m_sx) * (xabs + 2.0f);
+            const float my = 1e-3f + 1e-6f * float(m_sy) * (yabs + 2.0f);
+            const int sx0 = stratum(xmin * m_sx - mx, px0, m_sx);
+            const int sx1 = stratum(xmax * m_sx + mx, px1, m_sx);
+            const int sy0 = stratum(ymin * m_sy - my, py0, m_sy);
+            const int sy1 = stratum(ymax * m_sy + my, py1, m_sy);
+            // The per-pixel rectangle test can only reject when the bound spans pixels both ways.
+            const bool test_pixels = px1 > px0 && py1 > py0;
             for (int py = py0; py <= py1; ++py) {
                 const float ylo = std::max(float(py), ymin), yhi = std::min(float(py + 1), ymax);
                 for (int px = px0; px <= px1; ++px) {
@@ -172,10 +189,9 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                     // (beyond rounding) covers none of them, and is not tested sample by sample.
                     const float xlo = std::max(float(px), xmin);
                     const float xhi = std::min(float(px + 1), xmax);
-                    bool live[2];
-                    for (int t = 0; t < 2; ++t) {
+                    bool live[2] = {tri[0].valid, tri[1].valid};
+                    for (int t = 0; test_pixels && t < 2; ++t) {
                         const Setup& st = tri[t];
-                        live[t] = st.valid;
                         for (int k = 0; live[t] && k < 3; ++k) {
                             const float emax = st.A[k] * (st.A[k] > 0.0f ? xhi : xlo) +
                                                st.B[k] * (st.B[k] > 0.0f ? yhi : ylo) + st.C[k];
@@ -183,15 +199,10 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                         }
                     }
                     if (!live[0] && !live[1]) continue;
-                    // Only the strata the clipped rectangle overlaps can hold a covered sample
-                    // (sample s = j sx + i lies in [i, i+1]/sx x [j, j+1]/sy of the pixel, up to
-                    // the rounding of its position, which eps covers).
-                    const float eps_x = 1e-3f + 1e-6f * float(m_sx) * float(px + 2);
-                    const float eps_y = 1e-3f + 1e-6f * float(m_sy) * float(py + 2);
-                    const int i0 = std::max(0, int(std::floor((xlo - px) * m_sx - eps_x)));
-                    const int i1 = std::min(m_sx - 1, int(std::floor((xhi - px) * m_sx + eps_x)));
-                    const int j0 = std::max(0, int(std::floor((ylo - py) * m_sy - eps_y)));
-                    const int j1 = std::min(m_sy - 1, int(std::floor((yhi - py) * m_sy + eps_y)));
+                    const int i0 = std::max(0, sx0 - px * m_sx);
+                    const int i1 = std::min(m_sx - 1, sx1 - px * m_sx);
+                    const int j0 = std::max(0, sy0 - py * m_sy);
+                    const int j1 = std::min(m_sy - 1, sy1 - py * m_sy);
                     const int base = sample_index(px, py, 0);
                     bool wrote_opaque = false;
                     for (int j = j0; j <= j1; ++j) {

@@ -3,7 +3,10 @@
 // against the samples they may cover, a nearest opaque hit per sample, and semi-transparent
 // fragments kept and composited front to back (with ties in depth broken by grid order, so the
 // result never depends on threads). Also the bucket's occlusion test: a grid whose bound lies behind
-// the opaque samples under it need neither be shaded nor sampled.
+// the opaque samples under it need neither be shaded nor sampled. Thin hair micropolygons have
+// bounds far larger than their area, so each pixel of a bound is first tested against the two
+// triangles' edge functions (with a rounding margin) and only the strata of samples that the
+// clipped bound overlaps are visited; the samples tested, and so the image, are unchanged.
 // Thread-safety: one BucketHider per bucket task.
 #pragma once
 

@@ -1,5 +1,5 @@
-// Helpers of the lighting integration tests: render a RIB string to an Image (as
-// tests/reyes/render_helpers.h, copied so this folder stands alone), a tiny "hair on a head"
+// Helpers of the lighting integration tests (rendering a RIB string is in
+// tests/support/render_helpers.h): a tiny "hair on a head"
 // scene generator with a pluggable light block, per-pixel statistics over independent seeds,
 // and the integrator's non-finite counter.
 #pragma once
@@ -11,31 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "reyes/image.h"
-#include "reyes/render.h"
-#include "reyes/scene_builder.h"
+#include "support/render_helpers.h"
 #include "reyes/util/stats.h"
 
 namespace tress::test {
-
-inline Image render_rib(const std::string& rib, int threads = 1, SceneOverrides overrides = {}) {
-    Diagnostics diag;
-    diag.set_print(false);
-    Scene scene;
-    const bool ok = load_scene_string(rib, "test.rib", overrides, diag, scene);
-    EXPECT_TRUE(ok) << (diag.all().empty() ? std::string("?") : diag.all().front().str());
-    RenderSettings settings;
-    settings.threads = threads;
-    return render(scene, settings);
-}
-
-/// Sum over pixels of channel c (alpha: coverage in pixels).
-inline double channel_sum(const Image& image, int c) {
-    double sum = 0.0;
-    for (int y = 0; y < image.height; ++y)
-        for (int x = 0; x < image.width; ++x) sum += image.at(x, y, c);
-    return sum;
-}
 
 inline int64_t nonfinite_contributions() {
     const auto s = stats::snapshot();

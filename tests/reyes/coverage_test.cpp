@@ -1,6 +1,6 @@
 // Coverage against analytic answers: the hider and dicing together must cover exactly the
 // projected area of a shape (measured as the sum of alpha over the image, in pixels).
-#include "render_helpers.h"
+#include "support/render_helpers.h"
 
 #include "reyes/util/math.h"
 

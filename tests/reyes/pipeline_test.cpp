@@ -1,5 +1,5 @@
 // Pipeline properties: filters, crop windows, determinism across threads, exposure.
-#include "render_helpers.h"
+#include "support/render_helpers.h"
 
 #include "reyes/filter.h"
 #include "reyes/util/stats.h"

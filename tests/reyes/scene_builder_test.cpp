@@ -1,5 +1,5 @@
 // The scene builder: graphics state, blocks, transforms, materials, lights and archives.
-#include "render_helpers.h"
+#include "support/render_helpers.h"
 
 #include "reyes/scene_builder.h"
 

@@ -1,4 +1,4 @@
-// Test helpers: render a RIB string straight to an Image.
+// Test helpers for the folders that link tress_reyes: render a RIB string straight to an Image.
 #pragma once
 
 #include "reyes/image.h"

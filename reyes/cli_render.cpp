@@ -183,7 +183,10 @@ int run_render(const RenderArgs& a) {
     int status = 0;
     for (size_t i = 0; i < outs.size(); ++i) {
         const bool exr = std::filesystem::path(outs[i].path).extension() == ".exr";
-        const Image selected = select_channels(image, outs[i].mode, exr && outs[i].mode.empty());
+        // Display images show what the camera sees, background included (RGB); the EXR keeps
+        // alpha and every AOV.
+        const std::string mode = outs[i].mode.empty() && !exr ? "rgb" : outs[i].mode;
+        const Image selected = select_channels(image, mode, exr && outs[i].mode.empty());
         if (auto err = write_image(selected, outs[i].path, oo)) {
             log::error("{}", *err);
             status = 3;

@@ -200,8 +200,9 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
             ctx.integrator->shade(lit, b, ctx.lighting, Ci.data(), ctx.aov_floats ? aov.data() : nullptr);
             for (int k = 0; k < n; ++k) {
                 out.Ci[k] = Ci[row_of[k]];
-                std::copy_n(&aov[size_t(row_of[k]) * ctx.aov_floats], ctx.aov_floats,
-                            &out.aov[size_t(k) * ctx.aov_floats]);
+                if (ctx.aov_floats > 0)
+                    std::copy_n(aov.begin() + size_t(row_of[k]) * ctx.aov_floats, ctx.aov_floats,
+                                out.aov.begin() + size_t(k) * ctx.aov_floats);
             }
             break;
         }

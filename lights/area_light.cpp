@@ -78,4 +78,17 @@ bool PlanarEmitter::can_reach(const Bounds3f& b) const {
     return front || (m_two_sided && back);
 }
 
+float PlanarLight::power() const {
+    return luminance(m_L) * m_emitter.area() * k_pi * (m_emitter.two_sided() ? 2.0f : 1.0f);
+}
+
+float PlanarLight::importance(const Vec3f& p) const {
+    if (is_black(m_L)) return 0.0f;
+    return luminance(m_L) * m_emitter.solid_angle_estimate(p);
+}
+
+bool PlanarLight::can_reach(const Bounds3f& b) const {
+    return !is_black(m_L) && m_emitter.can_reach(b);
+}
+
 }  // namespace tress

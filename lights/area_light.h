@@ -75,4 +75,22 @@ private:
     bool m_two_sided = false;
 };
 
+/// What a planar area light (rectangle or disk) is besides its sampler: a PlanarEmitter with a
+/// radiance, its power, importance at a point and grid culling. Subclasses add sampling.
+class PlanarLight : public Light {
+public:
+    float power() const override;
+    float importance(const Vec3f& p) const override;
+    bool can_reach(const Bounds3f& b) const override;
+
+    const PlanarEmitter& emitter() const { return m_emitter; }
+    const Color3f& radiance() const { return m_L; }
+
+protected:
+    PlanarLight(const Color3f& L, const PlanarEmitter& emitter) : m_L(L), m_emitter(emitter) {}
+
+    Color3f m_L;
+    PlanarEmitter m_emitter;
+};
+
 }  // namespace tress

@@ -6,7 +6,8 @@ namespace tress {
 
 DiskLight::DiskLight(const Vec3f& centre, const Vec3f& axis_x, const Vec3f& axis_y,
                      const Vec3f& normal, const Color3f& L, bool two_sided)
-    : m_L(L), m_emitter(PlanarEmitter::Shape::ellipse, centre, axis_x, axis_y, normal, two_sided) {}
+    : PlanarLight(L, PlanarEmitter(PlanarEmitter::Shape::ellipse, centre, axis_x, axis_y, normal,
+                                   two_sided)) {}
 
 bool DiskLight::prepare(const Vec3f& p, LightPoint& lp) const {
     lp.p = p;
@@ -47,19 +48,6 @@ bool DiskLight::eval(const LightPoint& lp, const Vec3f& wi, LightTable, LightHit
     out.distance = t;
     out.pdf = t * t / (m_emitter.area() * cos_l);
     return true;
-}
-
-float DiskLight::power() const {
-    return luminance(m_L) * m_emitter.area() * k_pi * (m_emitter.two_sided() ? 2.0f : 1.0f);
-}
-
-float DiskLight::importance(const Vec3f& p) const {
-    if (is_black(m_L)) return 0.0f;
-    return luminance(m_L) * m_emitter.solid_angle_estimate(p);
-}
-
-bool DiskLight::can_reach(const Bounds3f& b) const {
-    return !is_black(m_L) && m_emitter.can_reach(b);
 }
 
 }  // namespace tress

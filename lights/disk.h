@@ -13,7 +13,7 @@
 
 namespace tress {
 
-class DiskLight final : public Light {
+class DiskLight final : public PlanarLight {
 public:
     /// An ellipse in render space with centre and semi-axes `axis_x`, `axis_y` (a disk when they
     /// are orthogonal and of equal length), unit `normal` on the emitting side; radiance L.
@@ -26,16 +26,9 @@ public:
     float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
     bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
               LightHit& out) const override;
-    float power() const override;
-    float importance(const Vec3f& p) const override;
-    bool can_reach(const Bounds3f& b) const override;
 
-    const PlanarEmitter& emitter() const { return m_emitter; }
-    const Color3f& radiance() const { return m_L; }
 
 private:
-    Color3f m_L;
-    PlanarEmitter m_emitter;
 };
 
 }  // namespace tress

@@ -24,8 +24,8 @@ struct RectState {
 
 RectLight::RectLight(const Vec3f& corner, const Vec3f& edge_x, const Vec3f& edge_y,
                      const Vec3f& normal, const Color3f& L, bool two_sided)
-    : m_L(L),
-      m_emitter(PlanarEmitter::Shape::parallelogram, corner, edge_x, edge_y, normal, two_sided) {
+    : PlanarLight(L, PlanarEmitter(PlanarEmitter::Shape::parallelogram, corner, edge_x, edge_y,
+                                   normal, two_sided)) {
     m_len_x = glm::length(edge_x);
     m_len_y = glm::length(edge_y);
     m_ex = edge_x / m_len_x;
@@ -145,19 +145,6 @@ bool RectLight::eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
     out.distance = t;
     out.pdf = pdf(lp, wi, table);
     return true;
-}
-
-float RectLight::power() const {
-    return luminance(m_L) * m_emitter.area() * k_pi * (m_emitter.two_sided() ? 2.0f : 1.0f);
-}
-
-float RectLight::importance(const Vec3f& p) const {
-    if (is_black(m_L)) return 0.0f;
-    return luminance(m_L) * m_emitter.solid_angle_estimate(p);
-}
-
-bool RectLight::can_reach(const Bounds3f& b) const {
-    return !is_black(m_L) && m_emitter.can_reach(b);
 }
 
 }  // namespace tress

@@ -13,7 +13,7 @@
 
 namespace tress {
 
-class RectLight final : public Light {
+class RectLight final : public PlanarLight {
 public:
     /// A parallelogram in render space: `corner`, edges `edge_x`, `edge_y`, unit `normal` on the
     /// emitting side; radiance L (already scaled).
@@ -26,20 +26,13 @@ public:
     float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
     bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
               LightHit& out) const override;
-    float power() const override;
-    float importance(const Vec3f& p) const override;
-    bool can_reach(const Bounds3f& b) const override;
 
-    const PlanarEmitter& emitter() const { return m_emitter; }
-    const Color3f& radiance() const { return m_L; }
     /// Whether spherical-rectangle sampling is used at all (false for sheared quads).
     bool is_rectangle() const { return m_rectangle; }
     /// The solid angle of the rectangle from p (double precision, 0 if unlit).
     double solid_angle(const Vec3f& p) const;
 
 private:
-    Color3f m_L;
-    PlanarEmitter m_emitter;
     Vec3f m_ex, m_ey, m_ez;   // unit edge directions and their cross product
     float m_len_x = 0.0f, m_len_y = 0.0f;
     bool m_rectangle = true;

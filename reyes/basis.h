@@ -24,6 +24,19 @@ std::optional<CubicBasis> named_basis(std::string_view name);
 /// The 4x4 matrix C with Q_i = sum_j C[i][j] P_j mapping segment control values to Bezier ones.
 std::array<float, 16> to_bezier_matrix(const std::array<float, 16>& basis);
 
+/// Cubic Bernstein weights w[k] at t and their derivatives dw[k] (Bezier evaluation).
+inline void bernstein(float t, float w[4], float dw[4]) {
+    const float s = 1.0f - t;
+    w[0] = s * s * s;
+    w[1] = 3.0f * t * s * s;
+    w[2] = 3.0f * t * t * s;
+    w[3] = t * t * t;
+    dw[0] = -3.0f * s * s;
+    dw[1] = 3.0f * s * s - 6.0f * t * s;
+    dw[2] = 6.0f * t * s - 3.0f * t * t;
+    dw[3] = 3.0f * t * t;
+}
+
 /// Applies a conversion matrix in place to `components` floats of 4 control values laid out
 /// `stride` floats apart (values[k * stride + m] is component m of control k).
 void convert_controls(const std::array<float, 16>& c, float* values, int stride, int components);

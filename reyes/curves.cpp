@@ -21,19 +21,6 @@ inline void elevate_line(float a, float b, float* q, int stride) {
     q[3 * stride] = b;
 }
 
-// Bernstein weights of the cubic and of its derivative at t.
-inline void bernstein(float t, float w[4], float dw[4]) {
-    const float s = 1.0f - t;
-    w[0] = s * s * s;
-    w[1] = 3.0f * t * s * s;
-    w[2] = 3.0f * t * t * s;
-    w[3] = t * t * t;
-    dw[0] = -3.0f * s * s;
-    dw[1] = 3.0f * s * s - 6.0f * t * s;
-    dw[2] = 6.0f * t * s - 3.0f * t * t;
-    dw[3] = 3.0f * t * t;
-}
-
 // The controls of [t0, t1] of a cubic Bezier, for every channel (two de Casteljau splits).
 void bezier_subrange(const float* in, float* out, int stride, float t0, float t1) {
     for (int k = 0; k < stride; ++k) {

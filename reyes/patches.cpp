@@ -6,18 +6,6 @@ namespace tress {
 
 namespace {
 
-void bernstein(float t, float w[4], float dw[4]) {
-    const float s = 1.0f - t;
-    w[0] = s * s * s;
-    w[1] = 3.0f * t * s * s;
-    w[2] = 3.0f * t * t * s;
-    w[3] = t * t * t;
-    dw[0] = -3.0f * s * s;
-    dw[1] = 3.0f * s * s - 6.0f * t * s;
-    dw[2] = 6.0f * t * s - 3.0f * t * t;
-    dw[3] = 3.0f * t * t;
-}
-
 // The blossom of a cubic Bezier curve at (t1, t2, t3): de Casteljau with one value per level.
 Vec3f blossom(const std::array<Vec3f, 4>& p, float t1, float t2, float t3) {
     Vec3f a[3] = {glm::mix(p[0], p[1], t1), glm::mix(p[1], p[2], t1), glm::mix(p[2], p[3], t1)};

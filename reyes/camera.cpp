@@ -38,12 +38,6 @@ Vec3f Camera::camera_ray_direction(Vec2f raster) const {
     return glm::normalize(Vec3f(sx / m_inv_tan_half_fov, sy / m_inv_tan_half_fov, 1.0f));
 }
 
-Vec3f Camera::camera_ray_origin(Vec2f raster) const {
-    if (m_projection == ProjectionKind::perspective) return Vec3f(0.0f);
-    return {raster.x / m_raster_scale.x + m_screen.min.x, m_screen.max.y - raster.y / m_raster_scale.y,
-            0.0f};
-}
-
 Bounds2f Camera::raster_bound(const Bounds3f& b) const {
     Bounds2f r;
     for (int i = 0; i < 8; ++i) {

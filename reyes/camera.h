@@ -51,9 +51,6 @@ public:
 
     /// The unit direction from the eye through a raster position (perspective), or +z.
     Vec3f camera_ray_direction(Vec2f raster) const;
-    /// The camera-space origin of the ray through a raster position (the eye, or on the
-    /// orthographic image plane).
-    Vec3f camera_ray_origin(Vec2f raster) const;
 
     /// Unit vector from a camera-space point towards the viewer.
     Vec3f view_vector(const Vec3f& p) const {

@@ -12,6 +12,7 @@ namespace {
 const stats::Counter s_micropolygons("hider/micropolygons sampled");
 const stats::Counter s_sample_tests("hider/sample tests");
 const stats::Counter s_fragments("hider/transparent fragments");
+const stats::Counter s_opaque_samples("hider/samples with an opaque hit");
 
 // Relative bound on the rounding error of one edge-function evaluation A x + B y + C (a few
 // float roundings of terms no larger than |A x| + |B y| + |C|), with a wide safety factor.
@@ -237,8 +238,9 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
 
 void BucketHider::resolve() {
     s_fragments.add(static_cast<int64_t>(m_fragments.size()));
-    for (size_t k = 0; k < m_z.size(); ++k)
-        if (m_z[k] < k_infinity) ++m_samples_hit;
+    int64_t hit = 0;
+    for (float z : m_z) hit += z < k_infinity;
+    s_opaque_samples.add(hit);
     if (m_fragments.empty()) return;
     std::sort(m_fragments.begin(), m_fragments.end(), [](const Fragment& a, const Fragment& b) {
         if (a.sample != b.sample) return a.sample < b.sample;

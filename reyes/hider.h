@@ -53,7 +53,6 @@ public:
     const float* sample_value(int px, int py, int s) const {
         return &m_value[size_t(sample_index(px, py, s)) * m_channels];
     }
-    int64_t samples_hit() const { return m_samples_hit; }
 
 private:
     int sample_index(int px, int py, int s) const {
@@ -81,7 +80,6 @@ private:
     };
     std::vector<Fragment> m_fragments;
     std::vector<float> m_fragment_values;
-    int64_t m_samples_hit = 0;
 };
 
 }  // namespace tress

@@ -8,6 +8,7 @@
 #include "reyes/util/diagnostics.h"
 #include "reyes/util/log.h"
 #include "reyes/util/stats.h"
+#include "shading/integrator.h"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -211,7 +212,14 @@ void add_render_command(CLI::App& app, int* exit_code) {
     cmd->add_option("--shading-rate", args->shading_rate, "Micropolygon area in pixels")->check(CLI::PositiveNumber);
     cmd->add_option("--seed", args->seed, "Seed of every random sequence")->check(CLI::NonNegativeNumber);
     cmd->add_option("--aov", args->aovs, "AOV to add as EXR channels (P, N, tangent, u, v, depth, gridid, Cs...)");
-    cmd->add_option("--strategy", args->strategy, "Direct lighting: mis, light, bsdf or uniform");
+    cmd->add_option("--strategy", args->strategy, "Direct lighting: mis, light, bsdf or uniform")
+        ->check(CLI::Validator(
+            [](std::string& name) {
+                return parse_strategy(name) ? std::string()
+                                            : "unknown strategy \"" + name +
+                                                  "\" (expected mis, light, bsdf or uniform)";
+            },
+            "STRATEGY"));
     cmd->add_option("--light-samples", args->light_samples, "Samples per light and per BSDF")->check(CLI::PositiveNumber);
     cmd->add_option("--ocio", args->ocio, "OpenColorIO config for PNG/TIFF (default: $OCIO, then the shipped one)");
     cmd->add_flag("--stats", args->stats, "Print statistics (they are also stored in EXR metadata)");

@@ -73,6 +73,9 @@ TEST(Cli, MalformedSceneFailsWithLocatedErrorsAndWritesNothing) {
 TEST(Cli, MissingSceneAndBadOptionsFail) {
     EXPECT_NE(run("render /nonexistent.rib").status, 0);
     EXPECT_NE(run(std::string("render ") + TRESS_SCENES + "/default.rib --res 12").status, 0);
+    const CommandResult bad = run(std::string("render ") + TRESS_SCENES + "/default.rib --strategy foo");
+    EXPECT_NE(bad.status, 0);
+    EXPECT_NE(bad.output.find("unknown strategy \"foo\""), std::string::npos) << bad.output;
 }
 
 }  // namespace

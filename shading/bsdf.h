@@ -11,7 +11,9 @@
 //   know which model it is using.
 // - Every pdf is a density per unit solid angle over the whole sphere.
 // - sample() returns wi, f(wo, wi), the cosine term and the FULL pdf of the strategy (the mixture
-//   over lobes, exactly what pdf() returns for that wi), never just the chosen lobe's density.
+//   over lobes, the same function pdf() evaluates), never just the chosen lobe's density. f and
+//   pdf are those of the sampled angles; pdf(wi) and f(wo, wi) may differ from them only by what
+//   rounding wi to floats moves (about 1e-7 rad, a relative 1e-5 on the steepest lobe tails).
 //   A sample with pdf == 0 is invalid and must be ignored.
 //
 // Hair frame (Sadeghi et al. 2010, Ou et al. 2012):

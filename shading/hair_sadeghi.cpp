@@ -7,8 +7,12 @@
 //   theta_h = alpha + beta tan(xi (A - B) + B), p(theta_i) = beta / (2 (A - B) ((theta_h-alpha)^2
 //   + beta^2)); azimuth by the inverse CDF of cos(phi/2)/4 (R, TRT-g), a Cauchy about pi on the
 //   full circle (TT), two Cauchys at +-phi_g truncated to |phi| <= pi/2 (glints); lobes chosen
-//   with probability proportional to their energies. One code path (evaluate) computes f and the
-//   pdf for eval(), pdf() and sample(), so they cannot disagree.
+//   with probability proportional to their energies. Everything that depends on wo and the
+//   parameters only (tangents of A, B and (A+B)/2, A - B, normalisations, lobe CDF) is set up in
+//   the constructor without libm calls; a sample costs one tangent per dimension (addition
+//   formula from the nearest anchor) and one sine/cosine pair per angle. One code path (evaluate)
+//   computes f and the pdf for eval(), pdf() and sample(); sample() feeds it the sampled angles,
+//   so its values equal eval() at the returned direction up to the float resolution of wi.
 #include "shading/hair_sadeghi.h"
 
 #include <cmath>
@@ -21,29 +25,81 @@ constexpr int k_r = static_cast<int>(HairLobe::r);
 constexpr int k_tt = static_cast<int>(HairLobe::tt);
 constexpr int k_trt = static_cast<int>(HairLobe::trt);
 constexpr int k_g = static_cast<int>(HairLobe::glint);
-constexpr double k_pi_d = 3.14159265358979323846;
 
-/// atan2 for (y, x) != (0, 0), max error 4e-8 rad plus float rounding: atan(t) = t P(t^2) on
-/// [0, 1], a least-squares/minimax fit made for this file, then octant folding. Every angle the
-/// model derives from a direction goes through it, so eval, pdf and sample see the same values;
-/// it is 2-3x cheaper than std::atan2.
+/// An angle in [0, pi/2] and its complement pi/2 - angle, each computed without cancellation.
+struct QuadrantAngle {
+    float angle, complement;
+};
+
+/// atan(t) for t in [0, 1], max error 4e-8 rad plus float rounding: t P(t^2), a
+/// least-squares/minimax fit made for this file. Every angle the model derives from a direction
+/// goes through it, so eval, pdf and sample see the same values; it is 2-3x cheaper than atan.
+[[gnu::always_inline]] inline float polynomial_atan(float t) {
+    // Estrin's scheme: a third of Horner's dependency chain, the same coefficients.
+    const float t2 = t * t, t4 = t2 * t2, t8 = t4 * t4;
+    const float p01 = 0.99999933808700192f - 0.33329866316461054f * t2;
+    const float p23 = 0.19946615937231771f - 0.13908855564794512f * t2;
+    const float p45 = 0.096427395704225399f - 0.055919394344866591f * t2;
+    const float p67 = 0.021867675025217147f - 0.0040558291935863409f * t2;
+    return t * ((p01 + t4 * p23) + t8 * (p45 + t4 * p67));
+}
+
+/// atan2(y, x) for x, y >= 0, not both 0, by octant folding of polynomial_atan.
+[[gnu::always_inline]] inline QuadrantAngle quadrant_atan2(float y, float x) {
+    const float hi = std::max(x, y), lo = std::min(x, y);
+    if (!(hi > 0.0f)) return {0.0f, k_pi_over_2};
+    const float a = polynomial_atan(lo / hi);  // the angle to the nearer axis, [0, pi/4]
+    return y > x ? QuadrantAngle{k_pi_over_2 - a, a} : QuadrantAngle{a, k_pi_over_2 - a};
+}
+
+/// atan2(y, x) for (y, x) != (0, 0), through quadrant_atan2.
 [[gnu::always_inline]] inline float fast_atan2(float y, float x) {
-    const float ax = std::abs(x), ay = std::abs(y);
-    const float hi = std::max(ax, ay), lo = std::min(ax, ay);
-    if (!(hi > 0.0f)) return 0.0f;
-    const float t = lo / hi, t2 = t * t;
-    float p = -0.0040558291935863409f;
-    p = p * t2 + 0.021867675025217147f;
-    p = p * t2 - 0.055919394344866591f;
-    p = p * t2 + 0.096427395704225399f;
-    p = p * t2 - 0.13908855564794512f;
-    p = p * t2 + 0.19946615937231771f;
-    p = p * t2 - 0.33329866316461054f;
-    p = p * t2 + 0.99999933808700192f;
-    float a = t * p;
-    if (ay > ax) a = k_pi_over_2 - a;
-    if (x < 0.0f) a = k_pi - a;
-    return y < 0.0f ? -a : a;
+    const QuadrantAngle q = quadrant_atan2(std::abs(y), std::abs(x));
+    const float a = x < 0.0f ? k_pi - q.angle : q.angle;
+    return std::copysign(a, y);
+}
+
+struct SinCos {
+    float sin, cos;
+};
+
+/// sin and cos of |x| <= pi/4 by their Taylor series (to x^9 and x^10: truncation below 2e-9).
+[[gnu::always_inline]] inline SinCos sincos_quarter_pi(float x) {
+    const float x2 = x * x;
+    float s = 1.0f / 362880.0f;
+    s = s * x2 - 1.0f / 5040.0f;
+    s = s * x2 + 1.0f / 120.0f;
+    s = s * x2 - 1.0f / 6.0f;
+    float c = -1.0f / 3628800.0f;
+    c = c * x2 + 1.0f / 40320.0f;
+    c = c * x2 - 1.0f / 720.0f;
+    c = c * x2 + 1.0f / 24.0f;
+    c = c * x2 - 0.5f;
+    return {x + x * x2 * s, 1.0f + x2 * c};
+}
+
+/// sin and cos of |x| <= pi/2 without data-dependent branches. Above pi/4 the roles swap about
+/// pi/2 - |x|, which is formed with a two-part pi/2 (float pi/2 exceeds pi/2 by 4.37e-8), so a
+/// cosine near pi/2 keeps its relative precision: the direction built from theta_i then has the
+/// angle theta_i, which evaluate() re-derives.
+[[gnu::always_inline]] inline SinCos sincos_half_pi(float x) {
+    constexpr float k_pi_over_2_lo = 4.37113883e-8f;  // float(pi/2) - pi/2
+    const float ax = std::abs(x);
+    const bool swap = ax > k_pi_over_4;
+    const SinCos q = sincos_quarter_pi(swap ? (k_pi_over_2 - ax) - k_pi_over_2_lo : ax);
+    return {std::copysign(swap ? q.cos : q.sin, x), swap ? q.sin : q.cos};
+}
+
+/// tan of |x| <= pi/4; cos >= 0.70 there, so the quotient is well conditioned.
+[[gnu::always_inline]] inline float tan_quarter_pi(float x) {
+    const SinCos q = sincos_quarter_pi(x);
+    return q.sin / q.cos;
+}
+
+/// sin and cos of any finite angle: the polynomial inside [-pi/2, pi/2], libm outside.
+inline SinCos sincos_any(float x) {
+    if (std::abs(x) <= k_pi_over_2) return sincos_half_pi(x);
+    return {std::sin(x), std::cos(x)};
 }
 
 /// exp(-x) for x >= 0 that skips libm's underflow path (which is slow) when the result is 0.
@@ -57,6 +113,29 @@ Vec3f normalized_or(const Vec3f& v, const Vec3f& fallback) {
 }
 
 }  // namespace
+
+void SadeghiHair::TruncatedCauchy::init(float lo, float hi) {
+    // tan(A - B) = (hi - lo) / (1 + hi lo) with A - B in (0, pi): one atan2 instead of two atans.
+    const float y = hi - lo, x = 1.0f + hi * lo;
+    width = fast_atan2(y, x);
+    // tan((A - B)/2) by the half-angle formula, each branch free of cancellation; then the tangent
+    // of the midpoint B + (A - B)/2 by the addition formula (its denominator is cos M / (cos B
+    // cos((A - B)/2)) > 0, and at least half its largest value).
+    const float r = std::sqrt(x * x + y * y);
+    const float half = x >= 0.0f ? y / (r + x) : (r - x) / y;
+    anchor_tan = {lo, (lo + half) / (1.0f - lo * half), hi};
+}
+
+inline float SadeghiHair::TruncatedCauchy::sample(float xi) const {
+    // t = B + xi (A - B), measured from the nearest anchor: B for xi < 1/4, the midpoint for
+    // xi < 3/4, A above, so the offset is at most (A - B)/4 < pi/4 (selected without branches).
+    const int i = int(xi >= 0.25f) + int(xi >= 0.75f);
+    const float tau = tan_quarter_pi((xi - 0.5f * float(i)) * width);
+    const float c = anchor_tan[i];
+    // tan(anchor + offset); the denominator is positive (both angles and the sum lie in
+    // (-pi/2, pi/2)) and, with the nearest anchor, never small.
+    return (c + tau) / (1.0f - c * tau);
+}
 
 SadeghiHair::SadeghiHair(const HairParams& params, const Vec3f& tangent, const Vec3f& wo)
     : m_p(params) {
@@ -76,35 +155,41 @@ SadeghiHair::SadeghiHair(const HairParams& params, const Vec3f& tangent, const V
         coordinate_system(m_u, m_v, b2);
     }
     m_w = glm::cross(m_u, m_v);
-    m_theta_r = std::atan2(sin_r, cos_r);
-    m_sin_theta_r = std::sin(m_theta_r);
-    m_cos_theta_r = std::cos(m_theta_r);
+    // theta_r through the same polynomial atan as every theta_i.
+    m_theta_r = fast_atan2(sin_r, cos_r);
 
-    // Per-lobe longitudinal constants, each from that lobe's own alpha and beta.
+    // Per-lobe longitudinal constants, each from that lobe's own alpha and beta; the glint shares
+    // TRT's. theta_h spans [theta_r/2 - pi/4, theta_r/2 + pi/4], so theta_i stays in [-pi/2, pi/2].
     m_alpha = {m_p.alpha_r, m_p.alpha_tt, m_p.alpha_trt, m_p.alpha_trt};
     m_beta = {m_p.beta_r, m_p.beta_tt, m_p.beta_trt, m_p.beta_trt};
-    for (int k = 0; k < k_hair_lobe_count; ++k) {
-        const double alpha = m_alpha[k], beta = m_beta[k];
-        m_a[k] = std::atan((k_pi_d / 4.0 + 0.5 * m_theta_r - alpha) / beta);
-        m_b[k] = std::atan((-k_pi_d / 4.0 + 0.5 * m_theta_r - alpha) / beta);
-        m_theta_norm[k] = static_cast<float>(beta / (2.0 * (m_a[k] - m_b[k])));
-        m_a_minus_b[k] = static_cast<float>(m_a[k] - m_b[k]);
-        m_b_f[k] = static_cast<float>(m_b[k]);
-        m_inv_two_beta2[k] = static_cast<float>(1.0 / (2.0 * beta * beta));
+    for (int k = 0; k < k_g; ++k) {
+        const float centre = 0.5f * m_theta_r - m_alpha[k], inv_beta = 1.0f / m_beta[k];
+        m_theta_h[k].init((centre - k_pi_over_4) * inv_beta, (centre + k_pi_over_4) * inv_beta);
+        m_theta_norm[k] = m_beta[k] / (2.0f * m_theta_h[k].width);
+        m_beta2[k] = m_beta[k] * m_beta[k];
+        m_inv_two_beta2[k] = 0.5f * inv_beta * inv_beta;
     }
-    const double gamma_tt = m_p.gamma_tt, gamma_g = m_p.gamma_g, phi_g = m_p.phi_g;
-    m_inv_two_gamma_tt2 = static_cast<float>(1.0 / (2.0 * gamma_tt * gamma_tt));
-    m_inv_two_gamma_g2 = static_cast<float>(1.0 / (2.0 * gamma_g * gamma_g));
-    m_c_tt = static_cast<float>(2.0 * std::atan(k_pi_d / gamma_tt));
-    m_tt_norm = static_cast<float>(gamma_tt / (2.0 * std::atan(k_pi_d / gamma_tt)));
-    const double c_g = std::atan((k_pi_d / 2.0 - phi_g) / gamma_g);
-    const double d_g = std::atan(-phi_g / gamma_g);
-    m_c_g = static_cast<float>(c_g);
-    m_d_g = static_cast<float>(d_g);
-    m_g_norm = static_cast<float>(gamma_g / (2.0 * (c_g - d_g)));
+    m_theta_h[k_g] = m_theta_h[k_trt];
+    m_theta_norm[k_g] = m_theta_norm[k_trt];
+    m_beta2[k_g] = m_beta2[k_trt];
+    m_inv_two_beta2[k_g] = m_inv_two_beta2[k_trt];
+
+    // Azimuthal constants: TT on the full circle, C_TT = 2 atan(pi / gamma_TT); the glint on
+    // |phi| in [0, pi/2], C_g = atan((pi/2 - phi_g) / gamma_g), D_g = atan(-phi_g / gamma_g).
+    const float gamma_tt = m_p.gamma_tt, gamma_g = m_p.gamma_g, phi_g = m_p.phi_g;
+    m_tt_phi.init(-k_pi / gamma_tt, k_pi / gamma_tt);
+    m_tt_phi.anchor_tan[1] = 0.0f;  // exactly, by symmetry
+    m_g_phi.init(-phi_g / gamma_g, (k_hair_glint_phi_max - phi_g) / gamma_g);
+    m_gamma_tt2 = gamma_tt * gamma_tt;
+    m_gamma_g2 = gamma_g * gamma_g;
+    m_inv_two_gamma_tt2 = 0.5f / m_gamma_tt2;
+    m_inv_two_gamma_g2 = 0.5f / m_gamma_g2;
+    m_tt_norm = gamma_tt / m_tt_phi.width;
+    m_g_norm = gamma_g / (2.0f * m_g_phi.width);
 
     // Lobe energies (Ou et al. Sec. 4.4: integrals of the unnormalised lobes), in double.
-    const double sqrt_two_pi = std::sqrt(2.0 * k_pi_d);
+    constexpr double k_pi_d = 3.14159265358979323846;
+    const double sqrt_two_pi = 2.5066282746310002;  // sqrt(2 pi)
     const double lum_trt = luminance(m_p.color_trt);
     const std::array<double, k_hair_lobe_count> energy = {
         4.0 * sqrt_two_pi * m_p.beta_r * luminance(m_p.color_r),
@@ -125,26 +210,31 @@ SadeghiHair::SadeghiHair(const HairParams& params, const Vec3f& tangent, const V
     if (m_active_count == 0) return;
     std::array<double, k_hair_lobe_count> prob{};
     double prob_sum = 0.0;
+    const double inv_total = 1.0 / total;
     for (int k = 0; k < k_hair_lobe_count; ++k) {
         if (!m_active[k]) continue;
-        prob[k] = std::max(energy[k] / total, static_cast<double>(k_hair_min_lobe_probability));
+        prob[k] = std::max(energy[k] * inv_total, static_cast<double>(k_hair_min_lobe_probability));
         prob_sum += prob[k];
     }
+    const double inv_prob_sum = 1.0 / prob_sum;
     double cdf = 0.0;
     int last = 0;
     for (int k = 0; k < k_hair_lobe_count; ++k) {
         if (m_active[k]) {
-            prob[k] /= prob_sum;
+            prob[k] *= inv_prob_sum;
             cdf += prob[k];
             last = k;
         }
         m_cdf[k] = static_cast<float>(cdf);
     }
     for (int k = last; k < k_hair_lobe_count; ++k) m_cdf[k] = 1.0f;
-    // P_k as the sampler realises it: the width of its CDF interval in float.
+    // P_k as the sampler realises it: the width of its CDF interval in float. An inactive lobe's
+    // interval is empty, so the branch-free selection in sample() can never land on it.
     float lo = 0.0f;
     for (int k = 0; k < k_hair_lobe_count; ++k) {
+        m_cdf_lo[k] = lo;
         m_prob[k] = m_active[k] ? m_cdf[k] - lo : 0.0f;
+        m_inv_prob[k] = m_prob[k] > 0.0f ? 1.0f / m_prob[k] : 0.0f;
         lo = m_cdf[k];
     }
 }
@@ -157,9 +247,10 @@ SadeghiHair SadeghiHair::from_theta_r(const HairParams& params, float theta_r) {
 }
 
 Vec3f SadeghiHair::direction(float theta_i, float phi) const {
-    // phi = phi_r - phi_i with phi_r = 0 along m_v, so phi_i = -phi.
-    const float c = std::cos(theta_i), s = std::sin(theta_i);
-    return s * m_u + c * (std::cos(phi) * m_v - std::sin(phi) * m_w);
+    // phi = phi_r - phi_i with phi_r = 0 along m_v, so phi_i = -phi. phi through its half angle.
+    const SinCos t = sincos_any(theta_i), h = sincos_any(0.5f * phi);
+    const float cos_phi = 1.0f - 2.0f * h.sin * h.sin, sin_phi = 2.0f * h.sin * h.cos;
+    return t.sin * m_u + t.cos * (cos_phi * m_v - sin_phi * m_w);
 }
 
 HairAngles SadeghiHair::angles(const Vec3f& wi) const {
@@ -169,70 +260,79 @@ HairAngles SadeghiHair::angles(const Vec3f& wi) const {
 }
 
 SadeghiHair::Local SadeghiHair::local(const Vec3f& wi) const {
-    const float z = glm::dot(wi, m_u), x = glm::dot(wi, m_v), y = glm::dot(wi, m_w);
-    const float y2 = y * y;
-    const float r2 = x * x + y2;
-    const float len2 = r2 + z * z;
-    const float r = std::sqrt(r2);
-    if (!(r > 0.0f) || !std::isfinite(len2)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    const float z = glm::dot(wi, m_u), x = glm::dot(wi, m_v), y = std::abs(glm::dot(wi, m_w));
+    const float r2 = x * x + y * y;
+    const float r = std::sqrt(r2), len = std::sqrt(r2 + z * z);
+    if (!(r > 0.0f) || !std::isfinite(len)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    // Both angles through their half-angle tangents, whose arguments are sums of non-negative
+    // terms (no cancellation) and at most 1, so the polynomial needs no octant folding and the
+    // code has no data-dependent branch:
+    //   tan(|theta|/2) = |z| / (len + r);
+    //   with s = r + |x|, tan(|phi|/2) = y / s for x >= 0 and s / y for x < 0 ((r+x)(r-x) = y^2),
+    //   so |phi|/2 is atan(y / s) or its complement, and cos(|phi|/2) = (s or y) / |(s, y)|.
+    const float t = polynomial_atan(std::abs(z) / (len + r));
+    const float s = r + std::abs(x);
+    const float hyp = std::sqrt(s * s + y * y);
+    const float a = polynomial_atan(y / s);
+    const bool back = x >= 0.0f;  // |phi| <= pi/2
     // Callers pass unit vectors; normalise only what is visibly not (cheap in the common case).
-    const float inv_len = std::abs(len2 - 1.0f) < 1e-5f ? 1.0f : 1.0f / std::sqrt(len2);
-    // cos(phi/2) = (x + r) / |(x + r, y)| (the half-angle vector), with x + r = y^2 / (r - x)
-    // for x < 0 where the sum cancels; selected without a branch.
-    const float x_plus_r = x >= 0.0f ? x + r : y2 / (r - x);
-    // At phi = pi exactly both vanish and cos(phi/2) = 0.
-    const float cos_half_phi =
-        x_plus_r / std::max(std::sqrt(x_plus_r * x_plus_r + y2), 1e-30f);
-    return {std::clamp(z * inv_len, -1.0f, 1.0f), std::min(r * inv_len, 1.0f), fast_atan2(z, r),
-            fast_atan2(std::abs(y), x), cos_half_phi};
+    const float inv_len = std::abs(len - 1.0f) < 1e-5f ? 1.0f : 1.0f / len;
+    return {std::clamp(z * inv_len, -1.0f, 1.0f),
+            std::min(r * inv_len, 1.0f),
+            std::copysign(2.0f * t, z),
+            back ? 2.0f * a : k_pi - 2.0f * a,
+            back ? k_pi - 2.0f * a : 2.0f * a,
+            (back ? s : y) / hyp};
 }
 
 SadeghiHair::Local SadeghiHair::local_angles(float theta_i, float phi) const {
-    if (!std::isfinite(theta_i) || !std::isfinite(phi)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    if (!std::isfinite(theta_i) || !std::isfinite(phi)) return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
     const float t = std::clamp(theta_i, -k_pi_over_2, k_pi_over_2);
     const float abs_phi = std::min(std::abs(wrap_angle(phi)), k_pi);
-    return {std::sin(t), std::max(0.0f, std::cos(t)), t, abs_phi,
-            std::max(0.0f, std::cos(0.5f * abs_phi))};
+    const SinCos st = sincos_half_pi(t), sp = sincos_half_pi(0.5f * abs_phi);
+    return {st.sin, std::max(0.0f, st.cos), t, abs_phi, k_pi - abs_phi, std::max(0.0f, sp.cos)};
 }
 
-SadeghiHair::Eval SadeghiHair::evaluate(const Local& l) const {
+[[gnu::always_inline]] inline SadeghiHair::Eval SadeghiHair::evaluate(const Local& l) const {
     Eval e;
     e.cos_term = l.cos_theta;
     if (m_active_count == 0 || !(l.cos_theta >= k_hair_min_cos_theta)) return e;
     const float theta_h = 0.5f * (m_theta_r + l.theta_i);
-    // cos^2(theta_d) = (1 + cos(theta_r - theta_i)) / 2, without trigonometry.
-    const float cos2_d =
-        0.5f * (1.0f + m_cos_theta_r * l.cos_theta + m_sin_theta_r * l.sin_theta);
+    // cos(theta_d) from the angle itself: the product formula cancels where 1/cos^2 is largest.
+    const float cos2_d = sqr(sincos_half_pi(0.5f * (m_theta_r - l.theta_i)).cos);
     const float inv_cos2_d = 1.0f / std::max(cos2_d, k_hair_min_cos2_theta_d);
+    // Each lobe's pdf is one quotient: its theta and phi densities share a denominator.
     float pdf = 0.0f;
-    auto theta_density = [&](int k) {
-        return m_theta_norm[k] / (sqr(theta_h - m_alpha[k]) + sqr(m_beta[k]));
-    };
-    // Exponents of the Gaussians; M and N of one lobe share a single exp.
-    auto m_exponent = [&](int k) { return sqr(theta_h - m_alpha[k]) * m_inv_two_beta2[k]; };
     if (m_active[k_r]) {
-        const float m = exp_neg(m_exponent(k_r));
+        const float dh2 = sqr(theta_h - m_alpha[k_r]);
+        const float m = exp_neg(dh2 * m_inv_two_beta2[k_r]);
         e.lobes[k_r] = m_colour[k_r] * (m * l.cos_half_phi * inv_cos2_d);
-        pdf += m_prob[k_r] * theta_density(k_r) * (0.25f * l.cos_half_phi);
+        pdf += (m_prob[k_r] * m_theta_norm[k_r] * 0.25f * l.cos_half_phi) / (dh2 + m_beta2[k_r]);
     }
     if (m_active[k_tt]) {
-        const float d = k_pi - l.abs_phi;
-        const float mn = exp_neg(m_exponent(k_tt) + d * d * m_inv_two_gamma_tt2);
+        const float dh2 = sqr(theta_h - m_alpha[k_tt]);
+        const float d2 = sqr(l.pi_minus_abs_phi);
+        // M and N of one lobe share a single exp.
+        const float mn = exp_neg(dh2 * m_inv_two_beta2[k_tt] + d2 * m_inv_two_gamma_tt2);
         e.lobes[k_tt] = m_colour[k_tt] * (mn * inv_cos2_d);
-        pdf += m_prob[k_tt] * theta_density(k_tt) * (m_tt_norm / (d * d + sqr(m_p.gamma_tt)));
+        pdf += (m_prob[k_tt] * m_theta_norm[k_tt] * m_tt_norm) /
+               ((dh2 + m_beta2[k_tt]) * (d2 + m_gamma_tt2));
     }
     if (m_active[k_trt]) {
-        const float m_exp = m_exponent(k_trt);
-        const float m = exp_neg(m_exp);
-        const float p_theta = theta_density(k_trt);
-        e.lobes[k_trt] = m_colour[k_trt] * (m * l.cos_half_phi * inv_cos2_d);
-        pdf += m_prob[k_trt] * p_theta * (0.25f * l.cos_half_phi);
+        const float dh2 = sqr(theta_h - m_alpha[k_trt]);
+        const float m_exp = dh2 * m_inv_two_beta2[k_trt];
+        e.lobes[k_trt] = m_colour[k_trt] * (exp_neg(m_exp) * l.cos_half_phi * inv_cos2_d);
+        const float p_theta_num = m_theta_norm[k_trt];
+        const float trt_phi = m_prob[k_trt] * 0.25f * l.cos_half_phi;
         if (m_active[k_g]) {
-            const float d = l.abs_phi - m_p.phi_g;
-            const float mn = exp_neg(m_exp + d * d * m_inv_two_gamma_g2);
-            e.lobes[k_g] = m_colour[k_g] * (mn * inv_cos2_d);
-            if (l.abs_phi <= k_hair_glint_phi_max)
-                pdf += m_prob[k_g] * p_theta * (m_g_norm / (d * d + sqr(m_p.gamma_g)));
+            const float d2 = sqr(l.abs_phi - m_p.phi_g);
+            e.lobes[k_g] = m_colour[k_g] * (exp_neg(m_exp + d2 * m_inv_two_gamma_g2) * inv_cos2_d);
+            const float e_g = d2 + m_gamma_g2;
+            // The glint pdf is 0 beyond its sampled range |phi| <= pi/2.
+            const float g_phi = l.abs_phi <= k_hair_glint_phi_max ? m_prob[k_g] * m_g_norm : 0.0f;
+            pdf += p_theta_num * (trt_phi * e_g + g_phi) / ((dh2 + m_beta2[k_trt]) * e_g);
+        } else {
+            pdf += p_theta_num * trt_phi / (dh2 + m_beta2[k_trt]);
         }
     }
     e.f = e.lobes[0] + e.lobes[1] + e.lobes[2] + e.lobes[3];
@@ -253,14 +353,14 @@ float SadeghiHair::lobe_pdf(HairLobe lobe, const Vec3f& wi) const {
     const Local l = local(wi);
     if (!m_active[k] || !(l.cos_theta >= k_hair_min_cos_theta)) return 0.0f;
     const float theta_h = 0.5f * (m_theta_r + l.theta_i);
-    const float p_theta = m_theta_norm[k] / (sqr(theta_h - m_alpha[k]) + sqr(m_beta[k]));
+    const float p_theta = m_theta_norm[k] / (sqr(theta_h - m_alpha[k]) + m_beta2[k]);
     float p_phi = 0.0f;
     if (k == k_r || k == k_trt) {
         p_phi = 0.25f * l.cos_half_phi;
     } else if (k == k_tt) {
-        p_phi = m_tt_norm / (sqr(k_pi - l.abs_phi) + sqr(m_p.gamma_tt));
+        p_phi = m_tt_norm / (sqr(l.pi_minus_abs_phi) + m_gamma_tt2);
     } else if (l.abs_phi <= k_hair_glint_phi_max) {
-        p_phi = m_g_norm / (sqr(l.abs_phi - m_p.phi_g) + sqr(m_p.gamma_g));
+        p_phi = m_g_norm / (sqr(l.abs_phi - m_p.phi_g) + m_gamma_g2);
     }
     return p_theta * p_phi / l.cos_theta;
 }
@@ -272,48 +372,59 @@ BsdfSample SadeghiHair::sample(Vec2f u) const {
     const float ux = std::isfinite(u.x) ? std::clamp(u.x, 0.0f, k_one_minus_epsilon) : 0.0f;
     const float uy = std::isfinite(u.y) ? std::clamp(u.y, 0.0f, k_one_minus_epsilon) : 0.0f;
 
-    // Lobe selection by u.x, then u.x remapped to [0, 1) as the longitudinal number.
-    int k = 0;
-    while (k < k_hair_lobe_count - 1 && !(m_active[k] && ux < m_cdf[k])) ++k;
-    while (!m_active[k]) --k;  // only reached through rounding at the top of the CDF
-    const float lo = k == 0 ? 0.0f : m_cdf[k - 1];
-    const float xi = std::clamp((ux - lo) / (m_cdf[k] - lo), 0.0f, k_one_minus_epsilon);
+    // Lobe selection by u.x (inactive lobes have empty CDF intervals), then u.x remapped to
+    // [0, 1) as the longitudinal number.
+    const int k = int(ux >= m_cdf[0]) + int(ux >= m_cdf[1]) + int(ux >= m_cdf[2]);
+    const float xi = std::min((ux - m_cdf_lo[k]) * m_inv_prob[k], k_one_minus_epsilon);
 
-    // Longitudinal: truncated Cauchy in theta_h. A and B come from double precision; near them tan
-    // is steep, so float rounding of t moves theta_h by up to ~1e-3 rad in the outermost tail of
-    // a very narrow lobe: a local jitter of a smooth tail (its effect on the density is second
-    // order) that may step past +-pi/2, hence the clamp (the pdf is re-evaluated afterwards).
-    const float t = xi * m_a_minus_b[k] + m_b_f[k];
-    const float theta_h = m_alpha[k] + m_beta[k] * std::tan(t);
-    const float theta_i = std::clamp(2.0f * theta_h - m_theta_r, -k_pi_over_2, k_pi_over_2);
+    // Longitudinal: truncated Cauchy in theta_h. The clamp only catches rounding at the ends.
+    Local l;
+    const float theta_h = m_alpha[k] + m_beta[k] * m_theta_h[k].sample(xi);
+    l.theta_i = std::clamp(2.0f * theta_h - m_theta_r, -k_pi_over_2, k_pi_over_2);
+    const SinCos st = sincos_half_pi(l.theta_i);
+    l.sin_theta = st.sin;
+    l.cos_theta = std::max(st.cos, 0.0f);
 
-    // Azimuth by u.y, as (cos phi, sin phi).
+    // Azimuth by u.y. Each branch produces |phi|, pi - |phi| and cos(phi/2) directly (what
+    // evaluate() needs) and (cos phi, sin phi) for the direction, from one half-angle sine/cosine.
     float cos_phi, sin_phi;
     if (k == k_r || k == k_trt) {
-        // phi = 2 asin(2 u.y - 1): with s = sin(phi/2), cos phi = 1 - 2 s^2, sin phi = 2 s cos(phi/2).
+        // phi = 2 asin(2 u.y - 1): sin(phi/2) = 2 u.y - 1.
         const float sh = 2.0f * uy - 1.0f;
+        const float ch = std::sqrt((1.0f - sh) * (1.0f + sh));
+        const QuadrantAngle half = quadrant_atan2(std::abs(sh), ch);
+        l.abs_phi = 2.0f * half.angle;
+        l.pi_minus_abs_phi = 2.0f * half.complement;
+        l.cos_half_phi = ch;
         cos_phi = 1.0f - 2.0f * sh * sh;
-        sin_phi = 2.0f * sh * safe_sqrt(1.0f - sh * sh);
+        sin_phi = 2.0f * sh * ch;
+    } else if (k == k_tt) {
+        // phi = pi + gamma_TT x: relative azimuth -(pi - d) for d >= 0, pi - |d| for d < 0.
+        const float d = m_p.gamma_tt * m_tt_phi.sample(uy);
+        const float ad = std::min(std::abs(d), k_pi);
+        const SinCos h = sincos_half_pi(0.5f * ad);  // cos(|phi|/2) = sin(|d|/2)
+        l.pi_minus_abs_phi = ad;
+        l.abs_phi = k_pi - ad;
+        l.cos_half_phi = h.sin;
+        cos_phi = 2.0f * h.sin * h.sin - 1.0f;
+        sin_phi = std::copysign(2.0f * h.sin * h.cos, -d);
     } else {
-        float phi;
-        if (k == k_tt) {
-            phi = k_pi + m_p.gamma_tt * std::tan(m_c_tt * (uy - 0.5f));
-        } else {
-            const bool positive = uy < 0.5f;
-            const float v = positive ? 2.0f * uy : 2.0f * uy - 1.0f;
-            const float abs_phi = std::clamp(
-                m_p.gamma_g * std::tan(v * (m_c_g - m_d_g) + m_d_g) + m_p.phi_g, 0.0f,
-                k_hair_glint_phi_max);
-            phi = positive ? abs_phi : -abs_phi;
-        }
-        cos_phi = std::cos(phi);
-        sin_phi = std::sin(phi);
+        // The sign from the half of u.y, which is then remapped to [0, 1).
+        const bool positive = uy < 0.5f;
+        const float v = positive ? 2.0f * uy : 2.0f * uy - 1.0f;
+        l.abs_phi = std::clamp(m_p.phi_g + m_p.gamma_g * m_g_phi.sample(v), 0.0f,
+                               k_hair_glint_phi_max);
+        const SinCos h = sincos_half_pi(0.5f * l.abs_phi);
+        l.pi_minus_abs_phi = k_pi - l.abs_phi;
+        l.cos_half_phi = h.cos;
+        cos_phi = 1.0f - 2.0f * h.sin * h.sin;
+        sin_phi = positive ? 2.0f * h.sin * h.cos : -2.0f * h.sin * h.cos;
     }
 
     // phi = phi_r - phi_i with phi_r = 0 along m_v, so phi_i = -phi.
-    const float cos_t = std::cos(theta_i), sin_t = std::sin(theta_i);
-    s.wi = sin_t * m_u + cos_t * (cos_phi * m_v - sin_phi * m_w);
-    const Eval e = eval(s.wi);
+    s.wi = l.sin_theta * m_u + l.cos_theta * (cos_phi * m_v - sin_phi * m_w);
+    // f and the mixture pdf from the sampled angles themselves, through the code of eval().
+    const Eval e = evaluate(l);
     s.lobe = k;
     if (!(e.pdf > 0.0f)) return s;  // e.g. theta_i on the tangent: an invalid sample
     s.f = e.f;

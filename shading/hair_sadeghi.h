@@ -52,7 +52,8 @@ public:
     /// One lobe's own normalised sampling density per solid angle (not weighted by P_k).
     float lobe_pdf(HairLobe lobe, const Vec3f& wi) const;
     /// Draws wi: u.x selects the lobe and, remapped, is the longitudinal number; u.y the azimuthal
-    /// one. f and pdf are re-evaluated at the final direction (they equal eval(wi) exactly).
+    /// one. f and the mixture pdf come from eval()'s code at the sampled angles: they equal
+    /// eval(wi) and pdf(wi) up to the float resolution of wi (docs/hair.md, "Sampling").
     BsdfSample sample(Vec2f u) const;
     /// Probability P_k with which sample() picks the lobe (0 for a lobe without energy).
     float lobe_probability(HairLobe lobe) const { return m_prob[static_cast<int>(lobe)]; }
@@ -72,27 +73,41 @@ private:
     /// What every evaluation needs about wi, computed once.
     struct Local {
         float sin_theta, cos_theta, theta_i;
-        float abs_phi, cos_half_phi;
+        float abs_phi;           ///< |phi| in [0, pi]
+        float pi_minus_abs_phi;  ///< pi - |phi|, kept apart: exact near forward scatter
+        float cos_half_phi;
+    };
+    /// The truncated Cauchy of ISHair as x = tan(t), t uniform on [B, A] with B = atan(lo) and
+    /// A = atan(hi). t is measured from the nearest of three anchors (B, (A + B)/2, A) whose
+    /// tangents are stored, and x follows from the tangent addition formula, so sample() needs one
+    /// tangent of an angle below pi/4 and no atan; precision does not degrade near +-pi/2.
+    struct TruncatedCauchy {
+        std::array<float, 3> anchor_tan{};  ///< tan B, tan((A + B) / 2), tan A
+        float width = 0.0f;                 ///< A - B, radians, in (0, pi)
+        /// lo < hi are the bounds of x (the tangents of B and A).
+        void init(float lo, float hi);
+        /// x for the number xi in [0, 1): the inverse CDF of the truncated Cauchy.
+        float sample(float xi) const;
     };
     Local local(const Vec3f& wi) const;
     Local local_angles(float theta_i, float phi) const;
     Eval evaluate(const Local& l) const;
-    float lobe_density(int lobe, const Local& l, float theta_h) const;
 
     HairParams m_p;
     Vec3f m_u, m_v, m_w;  ///< tangent; frame of the normal plane, wo's azimuth along m_v
-    float m_theta_r = 0.0f, m_sin_theta_r = 0.0f, m_cos_theta_r = 1.0f;
+    float m_theta_r = 0.0f;
     std::array<Color3f, k_hair_lobe_count> m_colour{};  ///< I_R, I_TT, I_TRT, I_TRT I_g
-    std::array<float, k_hair_lobe_count> m_alpha{}, m_beta{}, m_inv_two_beta2{};
-    std::array<double, k_hair_lobe_count> m_a{}, m_b{};  ///< truncated Cauchy bounds A, B
-    std::array<float, k_hair_lobe_count> m_a_minus_b{}, m_b_f{};  ///< A - B and B for sampling
+    std::array<float, k_hair_lobe_count> m_alpha{}, m_beta{}, m_beta2{}, m_inv_two_beta2{};
+    std::array<TruncatedCauchy, k_hair_lobe_count> m_theta_h{};  ///< (theta_h - alpha) / beta
     std::array<float, k_hair_lobe_count> m_theta_norm{};  ///< beta / (2 (A - B))
     std::array<float, k_hair_lobe_count> m_prob{}, m_cdf{};  ///< P_k and upper CDF bounds
+    std::array<float, k_hair_lobe_count> m_cdf_lo{}, m_inv_prob{};  ///< lower bounds, 1 / P_k
     std::array<bool, k_hair_lobe_count> m_active{};
     int m_active_count = 0;
+    TruncatedCauchy m_tt_phi, m_g_phi;  ///< (phi - pi) / gamma_TT, (|phi| - phi_g) / gamma_g
+    float m_gamma_tt2 = 0.0f, m_gamma_g2 = 0.0f;
     float m_inv_two_gamma_tt2 = 0.0f, m_inv_two_gamma_g2 = 0.0f;
-    float m_c_tt = 0.0f, m_tt_norm = 0.0f;  ///< 2 atan(pi / gamma_TT), gamma_TT / C_TT
-    float m_c_g = 0.0f, m_d_g = 0.0f, m_g_norm = 0.0f;  ///< C_g, D_g, gamma_g / (2 (C_g - D_g))
+    float m_tt_norm = 0.0f, m_g_norm = 0.0f;  ///< gamma_TT / C_TT, gamma_g / (2 (C_g - D_g))
 };
 
 }  // namespace tress

@@ -90,10 +90,49 @@ TEST(HairSampling, ChiSquareFullGridSlow) {
     EXPECT_EQ(failures, 0);
 }
 
+/// The range of eval() over wi and four neighbours at angular distance `delta`: a float unit
+/// vector pins its direction down only to ~1e-7 rad, so this is what "the value at the returned
+/// direction" can mean where f or the pdf is steep (lobe widths of 1e-2 rad, 1/cos^2(theta_d)
+/// near 1000).
+struct EvalRange {
+    Color3f f_lo{INFINITY}, f_hi{0.0f};
+    float pdf_lo = INFINITY, pdf_hi = 0.0f;
+};
+
+EvalRange eval_range(const SadeghiHair& hair, const Vec3f& wi, float delta) {
+    Vec3f b1, b2;
+    coordinate_system(wi, b1, b2);
+    EvalRange r;
+    for (const Vec3f& w : {wi, glm::normalize(wi + delta * b1), glm::normalize(wi - delta * b1),
+                           glm::normalize(wi + delta * b2), glm::normalize(wi - delta * b2)}) {
+        const SadeghiHair::Eval e = hair.eval(w);
+        if (!(e.pdf > 0.0f)) continue;
+        r.f_lo = glm::min(r.f_lo, e.f);
+        r.f_hi = glm::max(r.f_hi, e.f);
+        r.pdf_lo = std::min(r.pdf_lo, e.pdf);
+        r.pdf_hi = std::max(r.pdf_hi, e.pdf);
+    }
+    return r;
+}
+
+/// True when v lies in [lo, hi] widened by the relative tolerance rel and by 1e-12 absolute (the
+/// far tails of narrow Gaussians, exp(-40) and below, carry float rounding of their exponent).
+bool within(float v, float lo, float hi, float rel) {
+    return v >= lo * (1.0f - rel) - 1e-12f && v <= hi * (1.0f + rel) + 1e-12f;
+}
+
 TEST(HairSampling, SampleAgreesWithPdfAndEval) {
+    // sample() returns f and the mixture pdf computed from the sampled angles, not re-derived
+    // from the direction, so the two agree up to the float resolution of wi. Checked: (1) f, pdf
+    // and the weight f cos / pdf lie in the range of eval()/pdf() over the directions within
+    // 4e-7 rad of wi (2x the measured angle round trip through a direction), widened by 1e-5;
+    // (2) for at least 97 % of the samples they equal eval()/pdf() at wi itself to 1e-5. A
+    // lobe-only pdf, a missing 1/cos or a formula that differs from the density by more than
+    // rounding fails (1) by orders of magnitude; a 1e-4 relative pdf error fails it too.
     Pcg32 rng(3);
     const float edges[] = {0.0f, 0x1p-24f, 0.25f, 0.5f, 0.75f, k_one_minus_epsilon};
-    int valid = 0;
+    constexpr float k_delta = 4e-7f, k_rel = 1e-5f;
+    int64_t valid = 0, exact = 0;
     for (const HairConfig& c : hair_config_grid()) {
         const SadeghiHair hair = make_hair(c);
         auto check = [&](Vec2f u) {
@@ -103,16 +142,26 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
             ++valid;
             const SadeghiHair::Eval e = hair.eval(s.wi);
             ASSERT_NEAR(glm::length(s.wi), 1.0f, 1e-5f);
-            ASSERT_NEAR(s.pdf, hair.pdf(s.wi), 1e-5f * s.pdf) << describe(c);
-            ASSERT_NEAR(s.pdf, e.pdf, 1e-5f * s.pdf);
+            ASSERT_EQ(e.pdf, hair.pdf(s.wi));
             ASSERT_NEAR(s.cos_term, e.cos_term, 1e-6f);
+            const EvalRange r = eval_range(hair, s.wi, k_delta);
+            ASSERT_TRUE(within(s.pdf, r.pdf_lo, r.pdf_hi, k_rel))
+                << describe(c) << ": pdf " << s.pdf << " vs [" << r.pdf_lo << ", " << r.pdf_hi
+                << "] around wi, pdf(wi) " << e.pdf;
+            bool all_exact = std::abs(s.pdf - e.pdf) <= k_rel * e.pdf;
             for (int ch = 0; ch < 3; ++ch) {
-                ASSERT_NEAR(s.f[ch], e.f[ch], 1e-5f * e.f[ch] + 1e-30f);
+                ASSERT_TRUE(within(s.f[ch], r.f_lo[ch], r.f_hi[ch], k_rel))
+                    << describe(c) << ": f " << s.f[ch] << " vs [" << r.f_lo[ch] << ", "
+                    << r.f_hi[ch] << "], eval(wi) " << e.f[ch];
+                // The weight within the range its f and pdf ranges allow.
                 const float w = s.f[ch] * s.cos_term / s.pdf;
-                const float we = e.f[ch] * e.cos_term / e.pdf;
                 ASSERT_TRUE(std::isfinite(w) && w >= 0.0f);
-                ASSERT_NEAR(w, we, 1e-5f * we + 1e-30f);
+                ASSERT_TRUE(within(w, r.f_lo[ch] * s.cos_term / r.pdf_hi,
+                                   r.f_hi[ch] * s.cos_term / r.pdf_lo, 2.0f * k_rel))
+                    << describe(c) << ": weight " << w;
+                all_exact = all_exact && std::abs(s.f[ch] - e.f[ch]) <= k_rel * e.f[ch] + 1e-30f;
             }
+            exact += all_exact;
             ASSERT_GE(s.lobe, 0);
             ASSERT_GT(hair.lobe_probability(static_cast<HairLobe>(s.lobe)), 0.0f)
                 << "a lobe without energy was selected";
@@ -122,6 +171,9 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
         for (int n = 0; n < 20000; ++n) check(Vec2f(rng.next_float(), rng.next_float()));
     }
     EXPECT_GT(valid, 56 * 20000 * 99 / 100);
+    std::printf("  %lld valid samples, %.4f %% equal eval(wi) and pdf(wi) to 1e-5 relative\n",
+                static_cast<long long>(valid), 100.0 * double(exact) / double(valid));
+    EXPECT_GT(double(exact), 0.97 * double(valid));  // measured 98.8 %
 }
 
 TEST(HairSampling, LobeFrequenciesMatchProbabilities) {

@@ -5,6 +5,12 @@
 #include "shading/occlusion.h"
 
 #include <fmt/format.h>
+#include <sys/mman.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <cstdlib>
+#include <new>
 
 namespace tress {
 
@@ -48,13 +54,45 @@ void bezier_subrange(const float* in, float* out, int stride, float t0, float t1
     }
 }
 
+// Where one curve's data starts in the request's arrays, and how much of it there is.
 struct Layout {
     int nsegs, nvarying;
+    size_t first_vertex, first_varying;
+    int first_segment;
 };
 
 }  // namespace
 
-std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::string* error) {
+float* ControlArena::allocate(size_t count, std::shared_ptr<void>& owner) {
+    constexpr size_t k_huge_page = size_t(2) << 20;
+    constexpr size_t k_block_floats = (size_t(32) << 20) / sizeof(float);
+    auto new_block = [](size_t floats) {
+        const size_t bytes = (floats * sizeof(float) + k_huge_page - 1) / k_huge_page * k_huge_page;
+        void* p = std::aligned_alloc(k_huge_page, bytes);
+        if (!p) throw std::bad_alloc();
+        madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without THP these are ordinary pages
+        return std::shared_ptr<void>(p, [](void* q) { std::free(q); });
+    };
+    if (count > k_block_floats / 4) {  // large: a block of its own
+        owner = new_block(count);
+        return static_cast<float*>(owner.get());
+    }
+    if (count > m_left) {
+        m_block = new_block(k_block_floats);
+        m_next = static_cast<float*>(m_block.get());
+        m_left = k_block_floats;
+    }
+    // 64-byte steps keep each CurveData's controls on their own cache lines.
+    const size_t step = (count + 15) / 16 * 16;
+    float* out = m_next;
+    m_next += std::min(step, m_left);
+    m_left -= std::min(step, m_left);
+    owner = m_block;
+    return out;
+}
+
+std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::string* error,
+                                                  ControlArena* arena) {
     auto fail = [&](std::string msg) {
         if (error) *error = std::move(msg);
         return nullptr;
@@ -86,7 +124,8 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
             if (nv < 2) return fail(fmt::format("curve {} has {} vertices; a linear curve needs 2", c, nv));
             nsegs = d.periodic ? nv : nv - 1;
         }
-        layout.push_back({nsegs, d.periodic ? nsegs : nsegs + 1});
+        layout.push_back({nsegs, d.periodic ? nsegs : nsegs + 1, total_vertices, total_varying,
+                          total_segments});
         total_vertices += nv;
         total_varying += layout.back().nvarying;
         total_segments += nsegs;
@@ -135,26 +174,40 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
         stride += pv.components;
     }
     data->m_stride = stride;
-    data->m_controls.assign(size_t(total_segments) * 4 * stride, 0.0f);
+    // Every channel of every control value is written below: no need to zero them first.
+    const size_t control_count = size_t(total_segments) * 4 * stride;
+    if (arena) {
+        data->m_controls = arena->allocate(control_count, data->m_storage);
+    } else {
+        auto own = std::shared_ptr<float[]>(new float[std::max<size_t>(control_count, 1)]);
+        data->m_controls = own.get();
+        data->m_storage = std::move(own);
+    }
     data->m_first_segment.resize(ncurves + 1);
     data->m_curve_bounds.resize(ncurves);
 
     const std::array<float, 16> to_bezier =
         d.cubic ? to_bezier_matrix(d.basis.m) : std::array<float, 16>{};
-    size_t vertex_base = 0, varying_base = 0;
-    int seg_base = 0;
-    for (size_t c = 0; c < ncurves; ++c) {
+    // Curves are independent (each writes its own segments and bound), so they convert in
+    // parallel; the result does not depend on the thread count.
+    auto convert_curve = [&](size_t c) {
         const int nv = d.nvertices[c];
         const Layout& l = layout[c];
+        const size_t vertex_base = l.first_vertex, varying_base = l.first_varying;
+        const int seg_base = l.first_segment;
         data->m_first_segment[c] = seg_base;
         Bounds3f bound;
         float max_width = 0.0f;
         for (int s = 0; s < l.nsegs; ++s) {
             float* q = &data->m_controls[size_t(seg_base + s) * 4 * stride];
-            // Vertex-class data: 4 CVs through the basis (cubic) or a line (linear).
-            auto vertex_index = [&](int k) {
-                return vertex_base + (d.cubic ? (s * vstep + k) % nv : (s + k) % nv);
-            };
+            // Vertex-class data: 4 CVs through the basis (cubic) or a line (linear). Only
+            // periodic curves wrap around (the modulo is not free: once per CV, not per value).
+            size_t cv[4];
+            for (int k = 0; k < 4; ++k) {
+                const int i = d.cubic ? s * vstep + k : s + k;
+                cv[k] = vertex_base + size_t(i < nv ? i : i % nv);
+            }
+            auto vertex_index = [&](int k) { return cv[k]; };
             const size_t va = varying_base + s;
             const size_t vb = varying_base + (d.periodic ? (s + 1) % l.nvarying : s + 1);
             // Only vertex-class data goes through the basis; varying and uniform data are
@@ -200,13 +253,15 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
         }
         bound.pad(0.5f * max_width);
         data->m_curve_bounds[c] = bound;
-        vertex_base += nv;
-        varying_base += l.nvarying;
-        seg_base += l.nsegs;
-    }
-    data->m_first_segment[ncurves] = seg_base;
+    };
+    constexpr size_t k_grain = 256;  // curves per task: ~2k segments, far above the task cost
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, ncurves, k_grain),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          for (size_t c = range.begin(); c != range.end(); ++c) convert_curve(c);
+                      });
+    data->m_first_segment[ncurves] = total_segments;
     s_curves.add(static_cast<int64_t>(ncurves));
-    s_curve_segments.add(seg_base);
+    s_curve_segments.add(total_segments);
     return data;
 }
 
@@ -249,13 +304,39 @@ CurveSegment::CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_
       m_t1(t1),
       m_request_id(request_id) {}
 
+namespace {
+
+// Scratch floats for a segment's control values (4 x stride) or one evaluated value: on the
+// stack for the usual strides, so bounding, rating and dicing a piece do not allocate.
+class Scratch {
+public:
+    explicit Scratch(size_t n) : m_data(m_local) {
+        if (n > k_local) {
+            m_heap.resize(n);
+            m_data = m_heap.data();
+        }
+    }
+    Scratch(const Scratch&) = delete;
+    Scratch& operator=(const Scratch&) = delete;
+    float* data() { return m_data; }
+    float& operator[](size_t i) { return m_data[i]; }
+
+private:
+    static constexpr size_t k_local = 96;
+    float m_local[k_local];
+    std::vector<float> m_heap;
+    float* m_data;
+};
+
+}  // namespace
+
 void CurveSegment::sub_controls(float* out) const {
     bezier_subrange(m_data->controls(m_segment), out, m_data->stride(), m_t0, m_t1);
 }
 
 Bounds3f CurveSegment::bound() const {
     const int stride = m_data->stride();
-    std::vector<float> q(4 * stride);
+    Scratch q(4 * size_t(stride));
     sub_controls(q.data());
     Bounds3f b;
     float max_width = 0.0f;
@@ -270,7 +351,7 @@ Bounds3f CurveSegment::bound() const {
 std::optional<Vec2i> CurveSegment::dice_rate(const DiceContext& ctx) const {
     const Camera& camera = *ctx.camera;
     const int stride = m_data->stride();
-    std::vector<float> q(4 * stride);
+    Scratch q(4 * size_t(stride));
     sub_controls(q.data());
     Vec2f r[4];
     float max_raster_width = 0.0f;
@@ -303,7 +384,7 @@ void CurveSegment::split(const DiceContext&, std::vector<std::unique_ptr<Primiti
 void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {
     const CurveData& d = *m_data;
     const int stride = d.stride();
-    std::vector<float> q(4 * stride), value(stride), dvalue(stride);
+    Scratch q(4 * size_t(stride)), value(stride), dvalue(stride);
     sub_controls(q.data());
     const int nu = rate.x + 1, nv = rate.y + 1;
     grid.allocate(nu, nv, GridKind::hair);

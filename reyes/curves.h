@@ -31,11 +31,28 @@ struct CurvesDesc {
     PrimvarList primvars;        ///< Cs, Os and extra float variables of any class
 };
 
+/// Storage for the control values of the CurveData built during one scene load: 32 MB blocks,
+/// 2 MB-aligned with transparent huge pages, handed out in order (first-touch page faults were
+/// most of the cost of converting a 100,000-strand groom). Each CurveData keeps its block alive,
+/// so the arena may die before them. Not thread-safe.
+class ControlArena {
+public:
+    /// Uninitialised room for `count` floats, and the block that owns it.
+    float* allocate(size_t count, std::shared_ptr<void>& owner);
+
+private:
+    std::shared_ptr<void> m_block;
+    float* m_next = nullptr;
+    size_t m_left = 0;  // floats
+};
+
 /// The converted control data of a whole Curves request, shared by every piece of it.
 class CurveData {
 public:
-    /// Converts a description; returns nullptr and sets *error when counts do not match.
-    static std::shared_ptr<const CurveData> build(const CurvesDesc& desc, std::string* error);
+    /// Converts a description; returns nullptr and sets *error when counts do not match. The
+    /// controls come from `arena` when given (scene loads), else from their own allocation.
+    static std::shared_ptr<const CurveData> build(const CurvesDesc& desc, std::string* error,
+                                                  ControlArena* arena = nullptr);
 
     int curve_count() const { return static_cast<int>(m_first_segment.size()) - 1; }
     int segment_count(int curve) const { return m_first_segment[curve + 1] - m_first_segment[curve]; }
@@ -59,7 +76,8 @@ public:
 
 private:
     std::vector<int> m_first_segment;  // per curve, plus one past the end
-    std::vector<float> m_controls;
+    std::shared_ptr<void> m_storage;  // owns m_controls
+    float* m_controls = nullptr;      // total_segments() * 4 * m_stride floats
     std::vector<Bounds3f> m_curve_bounds;
     int m_stride = 4;
 };

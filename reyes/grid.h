@@ -49,6 +49,14 @@ struct Grid {
     int index(int iu, int iv) const { return iv * nu + iu; }
     /// Resizes every standard array to nu * nv vertices (T and width only for hair).
     void allocate(int nu_, int nv_, GridKind kind_);
+    /// Returns every field to its default but keeps the standard arrays' storage, so a grid
+    /// reused for the next dice only resizes them (the arrays' contents are unspecified).
+    void recycle() {
+        Grid fresh;
+        fresh.P.swap(P), fresh.N.swap(N), fresh.T.swap(T), fresh.u.swap(u), fresh.v.swap(v);
+        fresh.width.swap(width), fresh.Cs.swap(Cs), fresh.Os.swap(Os), fresh.id.swap(id);
+        *this = std::move(fresh);
+    }
     Bounds3f bound() const;
     const GridPrimvar* find_primvar(const std::string& name) const;
 };

@@ -11,6 +11,7 @@ namespace {
 
 const stats::Counter s_micropolygons("hider/micropolygons sampled");
 const stats::Counter s_sample_tests("hider/sample tests");
+const stats::Counter s_depth_culled("hider/micropolygons behind every sample under them");
 const stats::Counter s_fragments("hider/transparent fragments");
 const stats::Counter s_opaque_samples("hider/samples with an opaque hit");
 
@@ -86,7 +87,7 @@ void BucketHider::update_pixel_depth(int px, int py) {
     m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] = zmax;
 }
 
-bool BucketHider::write_hit(const ShadedGrid& g, uint32_t order, int si, const int v[3], float l0,
+bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0,
                             float l1, float l2) {
     const int v0 = v[0], v1 = v[1], v2 = v[2];
     const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
@@ -116,25 +117,45 @@ bool BucketHider::write_hit(const ShadedGrid& g, uint32_t order, int si, const i
     return opaque;
 }
 
-void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
-    int64_t tests = 0, mps = 0;
+void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
+    int64_t tests = 0, mps = 0, depth_culled = 0;
+    const float fx0 = float(m_x0), fx1 = float(m_x1), fy0 = float(m_y0), fy1 = float(m_y1);
+    const int width = m_x1 - m_x0;
+    const Vec3f* R = g.raster.data();
     for (int j = 0; j + 1 < g.nv; ++j)
         for (int i = 0; i + 1 < g.nu; ++i) {
             const int ia = j * g.nu + i, ib = ia + 1, ic = ia + g.nu + 1, id = ia + g.nu;
-            const Vec3f& ra = g.raster[ia];
-            const Vec3f& rb = g.raster[ib];
-            const Vec3f& rc = g.raster[ic];
-            const Vec3f& rd = g.raster[id];
-            const float xmin = std::min({ra.x, rb.x, rc.x, rd.x});
-            const float xmax = std::max({ra.x, rb.x, rc.x, rd.x});
-            const float ymin = std::min({ra.y, rb.y, rc.y, rd.y});
-            const float ymax = std::max({ra.y, rb.y, rc.y, rd.y});
+            const Vec3f ra = R[ia], rb = R[ib], rc = R[ic], rd = R[id];
+            const float xmin = std::min(std::min(ra.x, rb.x), std::min(rc.x, rd.x));
+            const float xmax = std::max(std::max(ra.x, rb.x), std::max(rc.x, rd.x));
+            const float ymin = std::min(std::min(ra.y, rb.y), std::min(rc.y, rd.y));
+            const float ymax = std::max(std::max(ra.y, rb.y), std::max(rc.y, rd.y));
+            // Most micropolygons of a grid lie outside this bucket's sample region: reject them
+            // before any set-up (a NaN fails the comparisons, an infinity the finiteness test).
+            if (!(xmax >= fx0 && xmin < fx1 && ymax >= fy0 && ymin < fy1)) continue;
+            if (!std::isfinite(xmin + xmax + ymin + ymax)) continue;
             const int px0 = std::max(m_x0, static_cast<int>(std::floor(xmin)));
             const int px1 = std::min(m_x1 - 1, static_cast<int>(std::floor(xmax)));
             const int py0 = std::max(m_y0, static_cast<int>(std::floor(ymin)));
             const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(ymax)));
-            if (px0 > px1 || py0 > py1 || !std::isfinite(xmin + xmax + ymin + ymax)) continue;
             ++mps;
+            // Depth early-out: a pixel whose every sample holds an opaque hit nearer than the
+            // micropolygon's nearest vertex takes nothing from it. The decision depends only on
+            // the micropolygon and that pixel's own samples, so it is the same in every bucket.
+            const float zlo = std::min(std::min(ra.z, rb.z), std::min(rc.z, rd.z));
+            bool any_live = false;
+            for (int py = py0; py <= py1 && !any_live; ++py) {
+                const float* pz = &m_pixel_max_z[(py - m_y0) * width];
+                for (int px = px0; px <= px1; ++px)
+                    if (!(pz[px - m_x0] < zlo)) {
+                        any_live = true;
+                        break;
+                    }
+            }
+            if (!any_live) {
+                ++depth_culled;
+                continue;
+            }
             // Two triangles (a, b, c) and (a, c, d); the shared edge a-c belongs to the first.
             // Edge functions are set up once per triangle: w_k(p) = A_k p.x + B_k p.y + C_k,
             // scaled so that the three sum to one inside (barycentrics).
@@ -145,8 +166,7 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             } tri[2] = {};
             const int verts[2][3] = {{ia, ib, ic}, {ia, ic, id}};
             for (int t = 0; t < 2; ++t) {
-                const Vec2f a(g.raster[verts[t][0]]), b(g.raster[verts[t][1]]);
-                const Vec2f c(g.raster[verts[t][2]]);
+                const Vec2f a(R[verts[t][0]]), b(R[verts[t][1]]), c(R[verts[t][2]]);
                 const float area = edge(a, b, c);
                 Setup& st = tri[t];
                 st.valid = area != 0.0f && std::isfinite(area);
@@ -164,13 +184,16 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                 }
             }
             if (!tri[0].valid && !tri[1].valid) continue;
-            // Bound on the rounding error of an edge function evaluated anywhere in the bound.
             const float xabs = std::max(std::abs(xmin), std::abs(xmax));
             const float yabs = std::max(std::abs(ymin), std::abs(ymax));
-            for (Setup& st : tri)
-                for (int k = 0; st.valid && k < 3; ++k)
-                    st.M[k] = k_edge_margin * (std::abs(st.A[k]) * xabs + std::abs(st.B[k]) * yabs +
-                                               std::abs(st.C[k]));
+            // The per-pixel rectangle test can only reject when the bound spans pixels both ways.
+            const bool test_pixels = px1 > px0 && py1 > py0;
+            // Bound on the rounding error of an edge function evaluated anywhere in the bound.
+            if (test_pixels)
+                for (Setup& st : tri)
+                    for (int k = 0; st.valid && k < 3; ++k)
+                        st.M[k] = k_edge_margin * (std::abs(st.A[k]) * xabs +
+                                                   std::abs(st.B[k]) * yabs + std::abs(st.C[k]));
             // Only the strata the bound overlaps can hold a covered sample: sample s = j sx + i
             // of pixel (px, py) lies in column px sx + i and row py sy + j of the stratum lattice,
             // up to the rounding of its position, which the margins cover.
@@ -180,37 +203,40 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             const int sx1 = stratum(xmax * m_sx + mx, px1, m_sx);
             const int sy0 = stratum(ymin * m_sy - my, py0, m_sy);
             const int sy1 = stratum(ymax * m_sy + my, py1, m_sy);
-            // The per-pixel rectangle test can only reject when the bound spans pixels both ways.
-            const bool test_pixels = px1 > px0 && py1 > py0;
             for (int py = py0; py <= py1; ++py) {
                 const float ylo = std::max(float(py), ymin), yhi = std::min(float(py + 1), ymax);
+                const int j0 = std::max(0, sy0 - py * m_sy);
+                const int j1 = std::min(m_sy - 1, sy1 - py * m_sy);
                 for (int px = px0; px <= px1; ++px) {
+                    if (m_pixel_max_z[(py - m_y0) * width + (px - m_x0)] < zlo) continue;
                     // A pixel's samples lie in its closed square; clipped to the micropolygon's
                     // bound, a triangle whose edge function is negative over the whole rectangle
                     // (beyond rounding) covers none of them, and is not tested sample by sample.
-                    const float xlo = std::max(float(px), xmin);
-                    const float xhi = std::min(float(px + 1), xmax);
                     bool live[2] = {tri[0].valid, tri[1].valid};
-                    for (int t = 0; test_pixels && t < 2; ++t) {
-                        const Setup& st = tri[t];
-                        for (int k = 0; live[t] && k < 3; ++k) {
-                            const float emax = st.A[k] * (st.A[k] > 0.0f ? xhi : xlo) +
-                                               st.B[k] * (st.B[k] > 0.0f ? yhi : ylo) + st.C[k];
-                            if (emax + st.M[k] < 0.0f) live[t] = false;
+                    if (test_pixels) {
+                        const float xlo = std::max(float(px), xmin);
+                        const float xhi = std::min(float(px + 1), xmax);
+                        for (int t = 0; t < 2; ++t) {
+                            const Setup& st = tri[t];
+                            for (int k = 0; live[t] && k < 3; ++k) {
+                                const float emax = st.A[k] * (st.A[k] > 0.0f ? xhi : xlo) +
+                                                   st.B[k] * (st.B[k] > 0.0f ? yhi : ylo) + st.C[k];
+                                if (emax + st.M[k] < 0.0f) live[t] = false;
+                            }
                         }
+                        if (!live[0] && !live[1]) continue;
                     }
-                    if (!live[0] && !live[1]) continue;
                     const int i0 = std::max(0, sx0 - px * m_sx);
                     const int i1 = std::min(m_sx - 1, sx1 - px * m_sx);
-                    const int j0 = std::max(0, sy0 - py * m_sy);
-                    const int j1 = std::min(m_sy - 1, sy1 - py * m_sy);
                     const int base = sample_index(px, py, 0);
                     bool wrote_opaque = false;
-                    for (int j = j0; j <= j1; ++j) {
-                        for (int s = j * m_sx + i0; s <= j * m_sx + i1; ++s) {
+                    for (int jj = j0; jj <= j1; ++jj) {
+                        for (int s = jj * m_sx + i0; s <= jj * m_sx + i1; ++s) {
                             const int si = base + s;
                             const Vec2f p = m_pos[si];
                             if (p.x < xmin || p.x > xmax || p.y < ymin || p.y > ymax) continue;
+                            // Behind this sample's opaque hit wherever it is hit (see above).
+                            if (!(zlo < m_z[si])) continue;
                             ++tests;
                             for (int t = 0; t < 2; ++t) {
                                 const Setup& st = tri[t];
@@ -219,9 +245,8 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
                                 const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
                                 const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
                                 if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
-                                // On the shared edge a-c (vertex b's barycentric is 0 in the first
-                                // triangle, vertex d's... in the second it is c's opposite): first
-                                // wins.
+                                // The second triangle leaves the shared edge a-c (where its
+                                // barycentric of d is zero) to the first.
                                 if (t == 1 && l2 == 0.0f) continue;
                                 wrote_opaque |= write_hit(g, order, si, st.v, l0, l1, l2);
                                 break;  // a sample lies in at most one of the two triangles
@@ -233,6 +258,7 @@ void BucketHider::sample(const ShadedGrid& g, uint32_t order) {
             }
         }
     s_micropolygons.add(mps);
+    s_depth_culled.add(depth_culled);
     s_sample_tests.add(tests);
 }
 

@@ -1,12 +1,15 @@
 // The stochastic hider of one bucket (Cook et al. 1987): jittered sample positions inside every
 // pixel of the bucket's sample region (the bucket grown by the filter radius), micropolygons tested
 // against the samples they may cover, a nearest opaque hit per sample, and semi-transparent
-// fragments kept and composited front to back (with ties in depth broken by grid order, so the
-// result never depends on threads). Also the bucket's occlusion test: a grid whose bound lies behind
-// the opaque samples under it need neither be shaded nor sampled. Thin hair micropolygons have
-// bounds far larger than their area, so each pixel of a bound is first tested against the two
-// triangles' edge functions (with a rounding margin) and only the strata of samples that the
-// clipped bound overlaps are visited; the samples tested, and so the image, are unchanged.
+// fragments kept and composited front to back (with ties in depth broken by the leaf's stable id,
+// so the result never depends on threads). Also the bucket's occlusion test: a grid whose bound
+// lies behind the opaque samples under it need neither be shaded nor sampled. Thin hair
+// micropolygons have bounds far larger than their area, so each pixel of a bound is first tested
+// against the two triangles' edge functions (with a rounding margin) and only the strata of
+// samples that the clipped bound overlaps are visited; the samples tested are unchanged. A
+// micropolygon is skipped for a pixel whose samples all hold opaque hits nearer than its nearest
+// vertex (and a sample is not tested when its own hit is): a decision made per pixel from that
+// pixel's samples only, so it is the same in every bucket that holds the pixel.
 // Thread-safety: one BucketHider per bucket task.
 #pragma once
 
@@ -34,8 +37,9 @@ public:
     /// Samples the pixels [x0, x1) x [y0, y1).
     BucketHider(const HiderSettings& settings, int x0, int y0, int x1, int y1);
 
-    /// Tests every micropolygon of the grid against the samples; `order` breaks depth ties.
-    void sample(const ShadedGrid& grid, uint32_t order);
+    /// Tests every micropolygon of the grid against the samples; `order` (the leaf's stable id)
+    /// breaks depth ties between transparent fragments.
+    void sample(const ShadedGrid& grid, uint64_t order);
     /// True when every sample under `raster` already has an opaque hit nearer than zmin.
     bool occluded(const Bounds2f& raster, float zmin) const;
     /// Composites the transparent fragments over the opaque hit or background of every sample.
@@ -63,7 +67,7 @@ private:
     /// Depth-tests the point with barycentrics (l0, l1, l2) of the grid's vertices v against
     /// sample si and stores it (opaque hit or transparent fragment); true when an opaque hit was
     /// stored.
-    bool write_hit(const ShadedGrid& g, uint32_t order, int si, const int v[3], float l0, float l1,
+    bool write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0, float l1,
                    float l2);
 
     HiderSettings m_settings;
@@ -75,7 +79,7 @@ private:
     struct Fragment {
         int sample;
         float z;
-        uint32_t order;
+        uint64_t order;
         uint32_t offset;  // into m_fragment_values: Ci(3) Oi(3) aov(...)
     };
     std::vector<Fragment> m_fragments;

@@ -10,7 +10,6 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -33,6 +32,7 @@ const stats::Counter s_culled_occlusion("grids/culled by occlusion (bucket visit
 const stats::Counter s_never_diced("grids/never diced (hidden in every bucket)");
 const stats::Counter s_pixel_samples("hider/pixel samples");
 const stats::Counter s_buckets("hider/buckets");
+const stats::Counter s_peak_pieces("memory/peak leaves and waiting pieces in flight");
 const stats::Counter s_peak_grid_bytes("memory/peak shaded grids in flight", stats::Kind::bytes);
 const stats::Counter s_time_split("time/bound+split", stats::Kind::time_ns);
 const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
@@ -43,55 +43,99 @@ const stats::Counter s_time_occluders("time/occlusion scene", stats::Kind::time_
 
 constexpr int k_max_split_depth = 48;
 
-struct Leaf {
-    const Primitive* primitive;
-    Vec2i rate;
-    Bounds2f raster;
-    float zmin;
+/// A piece of geometry waiting to be split or diced; `owned` holds it unless the scene does.
+struct Piece {
+    const Primitive* primitive = nullptr;
+    std::unique_ptr<Primitive> owned;
+    int depth = 0, eye_splits = 0;
 };
 
-/// The shared, once-only dicing and shading of one leaf, and its release.
-struct LeafState {
+/// A diceable leaf in flight: from the band of buckets where its bound starts to the band where
+/// it ends. It is diced and shaded once (std::call_once), and its grid is freed when the last
+/// bucket it overlaps is done with it.
+struct Leaf {
+    Piece piece;
+    Vec2i rate;
+    Bounds2f raster;
+    float zmin = 0.0f;
+    int last_band = 0;
     std::once_flag once;
-    std::atomic<int> refs{0};
     std::shared_ptr<const ShadedGrid> grid;
 };
 
+/// What a bucket needs to sort and cull a leaf without touching it.
+struct BucketEntry {
+    float zmin;
+    uint64_t order;  // the leaf primitive's stable id: depth ties break by it
+    Bounds2f raster;
+    Leaf* leaf;
+    // Buckets still to visit the leaf, in a dense array per band (not in the leaf, so a bucket
+    // that culls the leaf does not touch it).
+    std::atomic<int>* refs;
+};
+
+/// A leaf in flight as the band loop reads it (kept contiguous, so no leaf is touched).
+struct ActiveLeaf {
+    BucketEntry entry;
+    int col0, col1;  // bucket columns its sample regions overlap
+    int last_band;
+};
+
+/// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
+struct BandMap {
+    int cy0, bh, nby, pad_y;
+    int band(float y) const {
+        return static_cast<int>(std::floor(std::clamp((y - cy0) / bh, 0.0f, float(nby - 1))));
+    }
+    int first(const Bounds2f& r) const { return band(r.min.y - pad_y); }
+    int last(const Bounds2f& r) const { return band(r.max.y + pad_y); }
+};
+
+/// Splits pieces down to the diceable leaves that reach the current band; pieces that start in
+/// a later band wait there unsplit, so only the geometry near the buckets in flight is split.
 class LeafCollector {
 public:
-    LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region)
-        : m_scene(scene), m_ctx(ctx), m_region(region) {}
+    LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region, BandMap bands)
+        : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands) {}
 
-    /// Splits `root` down to diceable pieces, appending them to `leaves`; new pieces go to `owned`.
-    void collect(const Primitive& root, std::vector<Leaf>& leaves,
-                 std::vector<std::unique_ptr<Primitive>>& owned) const {
-        struct Item {
-            const Primitive* p;
-            int depth, eye_splits;
-        };
-        std::vector<Item> stack{{&root, 0, 0}};
+    /// Splits `root` (band `band`), appending the leaves to `leaves` and the pieces that start
+    /// in a later band to `later` with that band.
+    void collect(Piece root, int band, std::vector<std::unique_ptr<Leaf>>& leaves,
+                 std::vector<std::pair<int, Piece>>& later) const {
+        std::vector<Piece> stack;
+        stack.push_back(std::move(root));
         std::vector<std::unique_ptr<Primitive>> children;
         const Camera& camera = *m_scene.camera;
         const bool perspective = camera.projection() == ProjectionKind::perspective;
         const float eye_z = std::max(camera.near_clip(), 1e-6f);
         while (!stack.empty()) {
-            const Item item = stack.back();
+            Piece item = std::move(stack.back());
             stack.pop_back();
-            const Bounds3f b = item.p->bound();
+            const Bounds3f b = item.primitive->bound();
             if (b.empty() || b.max.z < camera.near_clip() || b.min.z > camera.far_clip() ||
                 !std::isfinite(b.min.x + b.max.x + b.min.y + b.max.y + b.min.z + b.max.z)) {
                 s_culled_frustum.add();
                 continue;
             }
-            bool straddles = perspective && b.min.z < eye_z;
+            const bool straddles = perspective && b.min.z < eye_z;
             if (!straddles) {
                 const Bounds2f r = camera.raster_bound(b);
                 if (!r.overlaps(m_region)) {
                     s_culled_frustum.add();
                     continue;
                 }
-                if (std::optional<Vec2i> rate = item.p->dice_rate(m_ctx)) {
-                    leaves.push_back({item.p, *rate, r, std::max(b.min.z, 0.0f)});
+                if (const int first = m_bands.first(r); first > band) {
+                    later.emplace_back(first, std::move(item));
+                    continue;
+                }
+                if (std::optional<Vec2i> rate = item.primitive->dice_rate(m_ctx)) {
+                    auto leaf = std::make_unique<Leaf>();
+                    leaf->piece = std::move(item);
+                    leaf->rate = *rate;
+                    leaf->raster = r;
+                    leaf->zmin = std::max(b.min.z, 0.0f);
+                    leaf->last_band = m_bands.last(r);
+                    leaves.push_back(std::move(leaf));
                     continue;
                 }
             }
@@ -101,11 +145,15 @@ public:
                 continue;
             }
             children.clear();
-            item.p->split(m_ctx, children);
+            item.primitive->split(m_ctx, children);
             s_splits.add();
             for (auto& c : children) {
-                stack.push_back({c.get(), item.depth + 1, item.eye_splits + (straddles ? 1 : 0)});
-                owned.push_back(std::move(c));
+                Piece child;
+                child.primitive = c.get();
+                child.owned = std::move(c);
+                child.depth = item.depth + 1;
+                child.eye_splits = item.eye_splits + (straddles ? 1 : 0);
+                stack.push_back(std::move(child));
             }
         }
     }
@@ -114,6 +162,7 @@ private:
     const Scene& m_scene;
     const DiceContext& m_ctx;
     Bounds2f m_region;
+    BandMap m_bands;
 };
 
 std::vector<AovSpec> aov_specs(const Scene& scene) {
@@ -192,53 +241,31 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     const Bounds2f region(Vec2f(std::max(cx0 - pad_x, 0), std::max(cy0 - pad_y, 0)),
                           Vec2f(std::min(cx1 + pad_x, camera.xres()), std::min(cy1 + pad_y, camera.yres())));
 
-    // 1. Bound, cull and split down to diceable leaves.
-    std::vector<Leaf> leaves;
-    std::vector<std::unique_ptr<Primitive>> owned;
-    {
-        const stats::ScopedTimer timer(s_time_split);
-        s_primitives.add(static_cast<int64_t>(scene.primitives.size()));
-        LeafCollector collector(scene, ctx, region);
-        struct Local {
-            std::vector<Leaf> leaves;
-            std::vector<std::unique_ptr<Primitive>> owned;
-        };
-        tbb::enumerable_thread_specific<Local> locals;
-        arena.execute([&] {
-            tbb::parallel_for(size_t(0), scene.primitives.size(), [&](size_t i) {
-                // Camera-invisible primitives still cast shadows (the occlusion scene has them).
-                if (!scene.primitives[i]->attributes().camera_visible) return;
-                Local& l = locals.local();
-                collector.collect(*scene.primitives[i], l.leaves, l.owned);
-            });
-        });
-        for (Local& l : locals) {
-            leaves.insert(leaves.end(), l.leaves.begin(), l.leaves.end());
-            for (auto& p : l.owned) owned.push_back(std::move(p));
-        }
-        // A fixed order (by id) makes depth ties and everything after independent of threads.
-        tbb::parallel_sort(leaves.begin(), leaves.end(), [](const Leaf& a, const Leaf& b) {
-            return a.primitive->id() < b.primitive->id();
-        });
-        s_leaves.add(static_cast<int64_t>(leaves.size()));
-    }
-
-    // 2. Buckets over the crop window and the leaves each one's sample region overlaps.
+    // Buckets over the crop window, rendered band (row of buckets) by band.
     const int bw = std::max(1, options.bucket_width), bh = std::max(1, options.bucket_height);
     const int nbx = (cx1 - cx0 + bw - 1) / bw, nby = (cy1 - cy0 + bh - 1) / bh;
     const int nbuckets = nbx * nby;
-    std::vector<std::vector<uint32_t>> bucket_leaves(nbuckets);
-    std::vector<LeafState> states(leaves.size());
-    for (size_t i = 0; i < leaves.size(); ++i) {
-        const Bounds2f& r = leaves[i].raster;
-        const int bx0 = std::max(0, static_cast<int>(std::floor((r.min.x - pad_x - cx0) / bw)));
-        const int bx1 = std::min(nbx - 1, static_cast<int>(std::floor((r.max.x + pad_x - cx0) / bw)));
-        const int by0 = std::max(0, static_cast<int>(std::floor((r.min.y - pad_y - cy0) / bh)));
-        const int by1 = std::min(nby - 1, static_cast<int>(std::floor((r.max.y + pad_y - cy0) / bh)));
-        for (int by = by0; by <= by1; ++by)
-            for (int bx = bx0; bx <= bx1; ++bx) bucket_leaves[by * nbx + bx].push_back(uint32_t(i));
-        states[i].refs.store(std::max(0, bx1 - bx0 + 1) * std::max(0, by1 - by0 + 1));
-    }
+    const BandMap bands{cy0, bh, nby, pad_y};
+    // The bucket columns a raster bound's sample regions overlap (clamped before the conversion,
+    // so a huge bound never overflows it).
+    auto bucket_columns = [&](const Bounds2f& r) {
+        auto column = [&](float x) {
+            return static_cast<int>(std::floor(std::clamp((x - cx0) / bw, -1.0f, float(nbx))));
+        };
+        return Vec2i(std::max(0, column(r.min.x - pad_x)), std::min(nbx - 1, column(r.max.x + pad_x)));
+    };
+    LeafCollector collector(scene, ctx, region, bands);
+    s_primitives.add(static_cast<int64_t>(scene.primitives.size()));
+    // pending[band]: pieces not split yet because their bound starts in that band.
+    std::vector<std::vector<Piece>> pending(nby);
+    for (const auto& p : scene.primitives)
+        // Camera-invisible primitives still cast shadows (the occlusion scene has them).
+        if (p->attributes().camera_visible) pending[0].push_back(Piece{p.get(), nullptr, 0, 0});
+    std::vector<ActiveLeaf> active;  // the leaves whose bands reach the current band
+    std::vector<std::vector<std::unique_ptr<Leaf>>> retire(nby);  // leaves by their last band
+    std::vector<std::unique_ptr<std::atomic<int>[]>> refs(nby);  // by the band that made them
+    std::vector<int> refs_last(nby, -1);  // the last band a leaf made in that band reaches
+    std::vector<std::vector<BucketEntry>> bucket_leaves(nbx);
 
     HiderSettings hs;
     hs.samples_x = std::max(1, options.pixel_samples_x);
@@ -255,6 +282,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     }
     FilmSettings film;
     film.filter = options.filter;
+    film.table = std::make_shared<const FilterTable>(options.filter);
     film.gain = options.exposure_gain;
     film.gamma = options.exposure_gamma;
     film.crop_x0 = cx0;
@@ -262,38 +290,45 @@ Image render(const Scene& scene, const RenderSettings& settings) {
 
     std::atomic<int64_t> grid_bytes{0}, peak_grid_bytes{0};
     std::atomic<int> next_bucket{0}, done_buckets{0};
-    auto release = [&](uint32_t i) {
-        LeafState& st = states[i];
-        if (st.refs.fetch_sub(1) == 1) {
-            if (st.grid) grid_bytes -= static_cast<int64_t>(st.grid->memory_bytes());
+    auto release = [&](const BucketEntry& e) {
+        if (e.refs->fetch_sub(1) == 1) {
+            Leaf& leaf = *e.leaf;
+            if (leaf.grid) grid_bytes -= static_cast<int64_t>(leaf.grid->memory_bytes());
             else s_never_diced.add();
-            st.grid.reset();
+            leaf.grid.reset();
         }
     };
-    auto render_bucket = [&](int b) {
+    auto render_bucket = [&](int bx, int by) {
         enable_flush_to_zero();
-        const int bx = b % nbx, by = b / nbx;
         const int x0 = cx0 + bx * bw, y0 = cy0 + by * bh;
         const int x1 = std::min(x0 + bw, cx1), y1 = std::min(y0 + bh, cy1);
         BucketHider hider(hs, std::max(x0 - pad_x, 0), std::max(y0 - pad_y, 0),
                           std::min(x1 + pad_x, camera.xres()), std::min(y1 + pad_y, camera.yres()));
-        std::vector<uint32_t>& list = bucket_leaves[b];
-        std::sort(list.begin(), list.end(), [&](uint32_t a, uint32_t c) {
-            return leaves[a].zmin < leaves[c].zmin || (leaves[a].zmin == leaves[c].zmin && a < c);
+        std::vector<BucketEntry>& list = bucket_leaves[bx];
+        std::sort(list.begin(), list.end(), [](const BucketEntry& a, const BucketEntry& c) {
+            return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
         });
-        for (uint32_t i : list) {
-            const Leaf& leaf = leaves[i];
-            if (hider.occluded(leaf.raster, leaf.zmin)) {
-                s_culled_occlusion.add();
-                release(i);
+        int64_t culled = 0;
+        for (const BucketEntry& e : list) {
+            Leaf& leaf = *e.leaf;
+            if (hider.occluded(e.raster, e.zmin)) {
+                ++culled;
+                release(e);
                 continue;
             }
-            LeafState& st = states[i];
-            std::call_once(st.once, [&] {
-                Grid grid;
+            std::call_once(leaf.once, [&] {
+                // One grid per thread, reused, so dicing only resizes its arrays (a fresh one if
+                // shading ever lets this thread run another bucket's dicing inside it).
+                thread_local Grid reused;
+                thread_local bool busy = false;
+                Grid fresh;
+                const bool mine = !busy;
+                Grid& grid = mine ? reused : fresh;
+                busy = true;
+                grid.recycle();
                 {
                     const stats::ScopedTimer timer(s_time_dice);
-                    leaf.primitive->dice(ctx, leaf.rate, grid);
+                    leaf.piece.primitive->dice(ctx, leaf.rate, grid);
                 }
                 s_grids.add();
                 s_grid_vertices.add(grid.vertex_count());
@@ -302,14 +337,18 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 const int64_t now = grid_bytes += static_cast<int64_t>(shaded->memory_bytes());
                 int64_t peak = peak_grid_bytes.load();
                 while (now > peak && !peak_grid_bytes.compare_exchange_weak(peak, now)) {}
-                st.grid = std::move(shaded);
+                leaf.grid = std::move(shaded);
+                if (mine) busy = false;
             });
-            if (st.grid) {
+            if (leaf.grid) {
                 const stats::ScopedTimer timer(s_time_hide);
-                hider.sample(*st.grid, i);
+                hider.sample(*leaf.grid, e.order);
             }
-            release(i);
+            release(e);
         }
+        s_culled_occlusion.add(culled);
+        list.clear();
+        list.shrink_to_fit();
         {
             const stats::ScopedTimer timer(s_time_hide);
             hider.resolve();
@@ -323,16 +362,74 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         const int done = ++done_buckets;
         if (settings.progress) settings.progress(done, nbuckets);
     };
-    {
-        const stats::ScopedTimer timer(s_time_buckets);
-        arena.execute([&] {
-            // Workers take buckets in raster order, so the grids in flight are those of a band of
-            // buckets, not of the whole image.
-            tbb::parallel_for(0, threads, [&](int) {
-                for (int b; (b = next_bucket++) < nbuckets;) render_bucket(b);
-            }, tbb::simple_partitioner());
-        });
+
+    struct Local {
+        std::vector<std::unique_ptr<Leaf>> leaves;
+        std::vector<std::pair<int, Piece>> later;
+    };
+    tbb::enumerable_thread_specific<Local> locals;
+    int64_t leaf_count = 0, waiting = static_cast<int64_t>(pending[0].size()), peak_pieces = 0;
+    for (int band = 0; band < nby; ++band) {
+        // 1. Split what starts in this band down to diceable leaves; the rest waits.
+        {
+            const stats::ScopedTimer timer(s_time_split);
+            std::vector<Piece> todo = std::move(pending[band]);
+            waiting -= static_cast<int64_t>(todo.size());
+            arena.execute([&] {
+                tbb::parallel_for(size_t(0), todo.size(), [&](size_t i) {
+                    Local& l = locals.local();
+                    collector.collect(std::move(todo[i]), band, l.leaves, l.later);
+                }, tbb::simple_partitioner());
+            });
+            size_t made = 0;
+            for (Local& l : locals) made += l.leaves.size();
+            refs[band] = std::make_unique<std::atomic<int>[]>(made);
+            size_t slot = 0;
+            for (Local& l : locals) {
+                for (auto& [b, piece] : l.later) pending[b].push_back(std::move(piece));
+                waiting += static_cast<int64_t>(l.later.size());
+                l.later.clear();
+                for (auto& leaf : l.leaves) {
+                    const Vec2i cols = bucket_columns(leaf->raster);
+                    const int rows = leaf->last_band - band + 1;
+                    const int n = std::max(0, cols.y - cols.x + 1) * std::max(0, rows);
+                    if (n == 0) continue;
+                    std::atomic<int>* r = &refs[band][slot++];
+                    r->store(n);
+                    refs_last[band] = std::max(refs_last[band], leaf->last_band);
+                    active.push_back({{leaf->zmin, leaf->piece.primitive->id(), leaf->raster,
+                                       leaf.get(), r},
+                                      cols.x, cols.y, leaf->last_band});
+                    retire[leaf->last_band].push_back(std::move(leaf));
+                }
+                leaf_count += static_cast<int64_t>(l.leaves.size());
+                l.leaves.clear();
+            }
+            peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
+            // 2. The leaves over each bucket of the band, with what sorting and culling read.
+            for (const ActiveLeaf& a : active)
+                for (int bx = a.col0; bx <= a.col1; ++bx) bucket_leaves[bx].push_back(a.entry);
+        }
+        // 3. Render the band's buckets in parallel.
+        {
+            const stats::ScopedTimer timer(s_time_buckets);
+            next_bucket = 0;
+            arena.execute([&] {
+                tbb::parallel_for(0, threads, [&](int) {
+                    for (int bx; (bx = next_bucket++) < nbx;) render_bucket(bx, band);
+                }, tbb::simple_partitioner());
+            });
+        }
+        // 4. Leaves that end in this band are done.
+        std::erase_if(active, [&](const ActiveLeaf& a) { return a.last_band <= band; });
+        retire[band].clear();
+        retire[band].shrink_to_fit();
+        // The reference counts made in a band live until every leaf made there is retired.
+        for (int k = 0; k <= band; ++k)
+            if (refs[k] && refs_last[k] <= band) refs[k].reset();
     }
+    s_leaves.add(leaf_count);
+    s_peak_pieces.add(peak_pieces);
     s_peak_grid_bytes.add(peak_grid_bytes.load());
     return image;
 }

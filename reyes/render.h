@@ -1,14 +1,16 @@
-// The frame driver (Cook et al. 1987, with Pixie's and Aqsis' bucket refinements):
-//  1. bound, cull and split every primitive until its pieces are diceable (in parallel), keeping
-//     for each leaf its raster bound, nearest depth and dice rate;
-//  2. render buckets in parallel (TBB). A bucket takes the leaves over its sample region nearest
-//     first, skips those behind its opaque samples (occlusion culling), and samples the shaded grid
-//     of the others. A leaf is diced and shaded once, by the first bucket that needs it, and its
-//     grid is freed when the last bucket it overlaps is done with it, so memory holds only the grids
-//     of buckets in flight;
+// The frame driver (Cook et al. 1987, with Pixie's and Aqsis' bucket refinements), band by band
+// (a band is one row of buckets, top to bottom):
+//  1. bound, cull and split the pieces waiting for the band until they are diceable (in
+//     parallel), keeping for each leaf its raster bound, nearest depth and dice rate; a piece
+//     whose bound starts in a later band waits there unsplit, so memory holds the leaves reaching
+//     the current band, not the frame's;
+//  2. render the band's buckets in parallel (TBB). A bucket takes the leaves over its sample
+//     region nearest first, skips those behind its opaque samples (occlusion culling), and samples
+//     the shaded grid of the others. A leaf is diced and shaded once, by the first bucket that
+//     needs it, and its grid is freed when the last bucket it overlaps is done with it;
 //  3. filter each bucket's samples into its own pixels.
-// Every random number comes from stable ids, so the image is the same for any thread count and
-// bucket order.
+// Every random number comes from stable ids and depth ties break by the leaf's stable id, so the
+// image is the same for any thread count, bucket size and bucket order.
 #pragma once
 
 #include "reyes/image.h"

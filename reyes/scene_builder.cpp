@@ -2,6 +2,7 @@
 
 #include "reyes/scene_builder_state.h"
 #include "reyes/util/transform.h"
+#include "shading/integrator.h"
 
 #include <fmt/format.h>
 #include <glm/gtc/matrix_transform.hpp>
@@ -258,7 +259,21 @@ bool SceneBuilder::handle_option(const rib::Request& r) {
             if (auto g = r.params.get_int("gridsize")) opt.grid_size = std::clamp(*g, 1, 1 << 20);
             if (auto e = r.params.get_int("eyesplits")) opt.max_eye_splits = std::clamp(*e, 0, 64);
         } else if (name == "tress") {
-            if (auto s = r.params.get_string("strategy")) opt.strategy = *s;
+            // An unknown strategy stops the load here, located, rather than rendering with a
+            // different one than asked for.
+            if (const rib::Param* p = r.params.find("strategy")) {
+                const std::string value = p->strings.empty() ? std::string() : p->strings[0];
+                if (p->strings.empty())
+                    m_diag.error(p->loc, r.name,
+                                 "\"strategy\" must be a string: mis, light, bsdf or uniform");
+                else if (!parse_strategy(value))
+                    m_diag.error(p->loc, r.name,
+                                 fmt::format("unknown strategy \"{}\" (expected mis, light, bsdf "
+                                             "or uniform)",
+                                             value));
+                else
+                    opt.strategy = value;
+            }
             if (auto s = r.params.get_int("seed")) opt.seed = static_cast<uint64_t>(*s);
         } else if (name == "searchpath") {
             for (const rib::Param& p : r.params.all()) p.used = true;  // the reader uses them

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "reyes/basis.h"
+#include "reyes/curves.h"
 #include "reyes/primvars.h"
 #include "reyes/rib/reader.h"
 #include "reyes/scene_builder.h"
@@ -68,8 +69,10 @@ private:
     void add_patch(const rib::Request& r);
     void add_subdivision(const rib::Request& r);
     /// Converts the request's primitive variables to render space (P, N, vectors) with Cs/Os
-    /// defaults from the graphics state. Returns false (with an error) on a malformed one.
-    bool primvars(const rib::Request& r, PrimvarList& out, bool need_P);
+    /// defaults from the graphics state. Returns false (with an error) on a malformed one. With
+    /// `P_out`, a point-typed P goes there (render space) instead of into `out`.
+    bool primvars(const rib::Request& r, PrimvarList& out, bool need_P,
+                  std::vector<Vec3f>* P_out = nullptr);
     void add_primitive(std::unique_ptr<Primitive> p);
     uint64_t next_id();
 
@@ -91,6 +94,7 @@ private:
     bool m_seen_world = false;
     int m_motion_requests = 0;  ///< requests seen inside the current MotionBegin block
     uint64_t m_next_id = 1;
+    ControlArena m_curve_controls;  ///< control storage of every Curves request of the load
     std::shared_ptr<const Attributes> m_cached_attributes;
     bool m_attributes_dirty = true;
 

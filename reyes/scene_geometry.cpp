@@ -38,61 +38,81 @@ std::vector<int> int_array(const rib::Arg& a) {
 
 }  // namespace
 
-bool SceneBuilder::primvars(const rib::Request& r, PrimvarList& out, bool need_P) {
+bool SceneBuilder::primvars(const rib::Request& r, PrimvarList& out, bool need_P,
+                            std::vector<Vec3f>* P_out) {
     const Mat4f& m = state().ctm;
     const Mat4f inverse = glm::inverse(m);
     bool have_Cs = false, have_Os = false, have_P = false;
     for (const rib::Param& p : r.params.all()) {
         p.used = true;
         if (p.decl.type == rib::ValueType::string || p.decl.type == rib::ValueType::matrix) continue;
+        const std::string& name = p.decl.name == "Pw" ? "P" : p.decl.name;
+        const int components = p.decl.floats_per_element();
+        const size_t n = components > 0 ? p.floats.size() / size_t(components) : 0;
+        const float* in = p.floats.data();
+        const bool is_point =
+            p.decl.type == rib::ValueType::point || p.decl.type == rib::ValueType::hpoint;
+        // Every value is read once and written once, transformed, into its final storage: P
+        // of curves straight into the Vec3f array the curve conversion reads.
+        auto point_at = [&](size_t i) {
+            if (p.decl.type == rib::ValueType::point)
+                return transform_point(m, Vec3f(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
+            const float w = in[4 * i + 3];
+            return transform_point(
+                m, Vec3f(in[4 * i], in[4 * i + 1], in[4 * i + 2]) / (w != 0.0f ? w : 1.0f));
+        };
+        bool finite = true;
         PrimvarData pv;
-        pv.name = p.decl.name == "Pw" ? "P" : p.decl.name;
-        pv.interp = interp_of(p.decl.storage);
-        pv.components = p.decl.floats_per_element();
-        pv.values = p.floats;
-        const size_t n = pv.element_count();
-        switch (p.decl.type) {
-            case rib::ValueType::point:
-                for (size_t i = 0; i < n; ++i) {
-                    const Vec3f q = transform_point(m, pv.vec3(i));
-                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
-                }
-                break;
-            case rib::ValueType::hpoint: {
-                std::vector<float> xyz(3 * n);
-                for (size_t i = 0; i < n; ++i) {
-                    const float w = p.floats[4 * i + 3];
-                    const Vec3f q = transform_point(
-                        m, Vec3f(p.floats[4 * i], p.floats[4 * i + 1], p.floats[4 * i + 2]) / (w != 0.0f ? w : 1.0f));
-                    std::copy(&q.x, &q.x + 3, &xyz[3 * i]);
-                }
-                pv.values = std::move(xyz);
-                pv.components = 3;
-                break;
+        if (P_out && name == "P" && is_point) {
+            P_out->resize(n);
+            Vec3f* dst = P_out->data();
+            for (size_t i = 0; i < n; ++i) {
+                dst[i] = point_at(i);
+                finite &= std::isfinite(dst[i].x) & std::isfinite(dst[i].y) &
+                          std::isfinite(dst[i].z);
             }
-            case rib::ValueType::normal:
-                for (size_t i = 0; i < n; ++i) {
-                    const Vec3f q = transform_normal(inverse, pv.vec3(i));
-                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
-                }
-                break;
-            case rib::ValueType::vector:
-                for (size_t i = 0; i < n; ++i) {
-                    const Vec3f q = transform_vector(m, pv.vec3(i));
-                    std::copy(&q.x, &q.x + 3, &pv.values[3 * i]);
-                }
-                break;
-            default: break;
+        } else {
+            pv.name = name;
+            pv.interp = interp_of(p.decl.storage);
+            pv.components = is_point ? 3 : components;
+            std::vector<float>& v = pv.values;
+            auto in3 = [&](size_t i) { return Vec3f(in[3 * i], in[3 * i + 1], in[3 * i + 2]); };
+            auto put3 = [&](size_t i, const Vec3f& q) {
+                v[3 * i] = q.x;
+                v[3 * i + 1] = q.y;
+                v[3 * i + 2] = q.z;
+            };
+            switch (p.decl.type) {
+                case rib::ValueType::point:
+                case rib::ValueType::hpoint:
+                    v.resize(3 * n);
+                    for (size_t i = 0; i < n; ++i) put3(i, point_at(i));
+                    break;
+                case rib::ValueType::normal:
+                    v.resize(3 * n);
+                    for (size_t i = 0; i < n; ++i)
+                        put3(i, transform_normal(inverse, in3(i)));
+                    break;
+                case rib::ValueType::vector:
+                    v.resize(3 * n);
+                    for (size_t i = 0; i < n; ++i)
+                        put3(i, transform_vector(m, in3(i)));
+                    break;
+                default:
+                    v = p.floats;
+                    break;
+            }
+            for (float x : v) finite &= std::isfinite(x);
         }
-        for (float v : pv.values)
-            if (!std::isfinite(v)) {
-                m_diag.error(p.loc, r.name, fmt::format("\"{}\" has a value that is not finite", p.decl.name));
-                return false;
-            }
-        have_P |= pv.name == "P";
-        have_Cs |= pv.name == "Cs";
-        have_Os |= pv.name == "Os";
-        out.push_back(std::move(pv));
+        if (!finite) {
+            m_diag.error(p.loc, r.name,
+                         fmt::format("\"{}\" has a value that is not finite", p.decl.name));
+            return false;
+        }
+        have_P |= name == "P";
+        have_Cs |= name == "Cs";
+        have_Os |= name == "Os";
+        if (!pv.name.empty()) out.push_back(std::move(pv));
     }
     if (need_P && !have_P) {
         error(r, "the primitive has no \"P\"");
@@ -144,11 +164,12 @@ void SceneBuilder::add_curves(const rib::Request& r) {
     d.basis = state().vbasis;
     d.nvertices = int_array(r.args[1]);
     PrimvarList pvs;
-    if (!primvars(r, pvs, true)) return;
+    if (!primvars(r, pvs, true, &d.P)) return;
     // Widths are object-space lengths: scale them by the transform's mean scale factor.
     const float scale = std::cbrt(std::abs(glm::determinant(Mat3f(state().ctm))));
     for (PrimvarData& pv : pvs) {
         if (pv.name == "P") {
+            // Only a P declared with another type than point lands here.
             d.P.resize(pv.element_count());
             for (size_t i = 0; i < d.P.size(); ++i) d.P[i] = pv.vec3(i);
         } else if (pv.name == "width" || pv.name == "constantwidth") {
@@ -170,7 +191,7 @@ void SceneBuilder::add_curves(const rib::Request& r) {
     }
     if (d.width.empty()) d.width = {scale};  // RISpec: default width 1 in object space
     std::string err;
-    auto data = CurveData::build(d, &err);
+    auto data = CurveData::build(d, &err, &m_curve_controls);
     if (!data) {
         error(r, err);
         return;

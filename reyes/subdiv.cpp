@@ -314,7 +314,9 @@ void make_subdivision_mesh(std::shared_ptr<const Attributes> attributes, uint64_
         layout.vertex.clear();  // vertex, varying, facevarying are handled below
         PrimvarList simple;
         for (const PrimvarData& pv : primvars)
-            if (pv.interp == Interp::constant || pv.interp == Interp::uniform) simple.push_back(pv);
+            // The limit surface's normal is exact: a user N does not replace it.
+            if ((pv.interp == Interp::constant || pv.interp == Interp::uniform) && pv.name != "N")
+                simple.push_back(pv);
         std::string var_error;
         SurfaceVariables vars = make_surface_variables(simple, layout, &var_error);
         for (const PrimvarData& pv : primvars) {

@@ -15,9 +15,13 @@ void append_error(std::string* error, const std::string& message) {
     *error += message;
 }
 
+// Position variables are the surface itself; a user "N" stays a variable and replaces the
+// geometric normal when diced (see ParametricSurface::dice).
 bool is_geometry(const std::string& name) {
-    return name == "P" || name == "Pw" || name == "Pz" || name == "N" || name == "Np";
+    return name == "P" || name == "Pw" || name == "Pz" || name == "Np";
 }
+
+bool is_user_normal(const SurfaceVariable& var) { return var.components == 3 && var.name == "N"; }
 
 float cubic_bezier_weight(int i, float t) {
     const float s = 1.0f - t;
@@ -256,6 +260,19 @@ void ParametricSurface::dice(const DiceContext&, Vec2i rate, Grid& grid) const {
     if (!m_vars) return;
     std::vector<float> tmp;
     for (const SurfaceVariable& var : *m_vars) {
+        if (is_user_normal(var)) {
+            // RISpec: a supplied N is the shading normal as given (Orientation flips only the
+            // geometric one). Where it interpolates to zero or non-finite, the geometric normal
+            // stays.
+            float t[3];
+            for (int k = 0; k < nu * nv; ++k) {
+                eval_variable(var, grid.u[k], grid.v[k], t);
+                const Vec3f n(t[0], t[1], t[2]);
+                const float len = glm::length(n);
+                if (len > 0.0f && std::isfinite(len)) grid.N[k] = n / len;
+            }
+            continue;
+        }
         Color3f* colour = nullptr;
         if (var.components == 3 && var.name == "Cs") colour = grid.Cs.data();
         if (var.components == 3 && var.name == "Os") colour = grid.Os.data();

@@ -3,8 +3,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
+#include <cstdint>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "reyes/rib/binary.h"
@@ -63,10 +66,22 @@ std::string describe(const Token& token) {
 }
 
 Lexer::Lexer(std::string_view data, std::shared_ptr<const std::string> file)
-    : m_p(data.data()),
+    : m_begin(data.data()),
+      m_p(data.data()),
       m_end(data.data() + data.size()),
       m_line_start(data.data()),
       m_file(std::move(file)) {}
+
+size_t Lexer::bytes_before_bracket() const {
+    // The last search stays valid while we are between where it started and what it found:
+    // there is no ']' in between.
+    if (!m_bracket || m_p < m_bracket_from || m_p > m_bracket) {
+        const void* hit = std::memchr(m_p, ']', static_cast<size_t>(m_end - m_p));
+        m_bracket_from = m_p;
+        m_bracket = hit ? static_cast<const char*>(hit) : m_end;
+    }
+    return static_cast<size_t>(m_bracket - m_p);
+}
 
 SourceLoc Lexer::here() const {
     return {m_file, m_line, column_of(m_p)};
@@ -130,16 +145,97 @@ const Token& Lexer::next() {
     }
 }
 
+namespace {
+
+// Clinger's fast path (Clinger 1990, "How to read floating point numbers accurately"): with at
+// most 15 digits (an exact integer w < 10^15 < 2^53) and a decimal exponent |e| <= 22 (10^|e|
+// exact), w * 10^e or w / 10^-e is one correctly rounded operation: the same double from_chars
+// returns. Covers `.5`, `1.`, `-0`, `1e-05`, `25`. Returns false (nothing consumed) for anything
+// else: more digits, bigger exponents, malformed words, which from_chars then decides.
+bool fast_number(const char* p, const char* end, const char*& out_end, double& out_value,
+                 bool& out_integer) {
+    static constexpr double k_pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                         1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                         1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    const bool negative = *p == '-';
+    if (*p == '-' || *p == '+') ++p;
+    // Up to 15 digits in all (leading zeros included) keep w below 10^15 < 2^53.
+    uint64_t w = 0;
+    int digits = 0;
+    int exponent = 0;
+    bool integer = true;
+    while (p < end && static_cast<unsigned>(*p - '0') < 10u) {
+        w = w * 10 + static_cast<uint64_t>(*p++ - '0');
+        ++digits;
+    }
+    if (p < end && *p == '.') {
+        integer = false;
+        const char* fraction = ++p;
+        while (p < end && static_cast<unsigned>(*p - '0') < 10u)
+            w = w * 10 + static_cast<uint64_t>(*p++ - '0');
+        digits += static_cast<int>(p - fraction);
+        exponent = -static_cast<int>(p - fraction);
+    }
+    if (digits == 0 || digits > 15) return false;
+    if (p < end && (*p == 'e' || *p == 'E')) {
+        integer = false;
+        ++p;
+        const bool negative_exponent = p < end && *p == '-';
+        if (p < end && (*p == '-' || *p == '+')) ++p;
+        if (p == end || *p < '0' || *p > '9') return false;
+        int e = 0;
+        while (p < end && *p >= '0' && *p <= '9') {
+            if (e < 10000) e = e * 10 + (*p - '0');
+            ++p;
+        }
+        exponent += negative_exponent ? -e : e;
+    }
+    if (p < end && !ends_word(*p)) return false;
+    if (exponent < -22 || exponent > 22) {
+        if (w != 0) return false;
+        exponent = 0;  // zero with any exponent
+    }
+    const double m = static_cast<double>(w);
+    const double v = exponent < 0 ? m / k_pow10[-exponent] : m * k_pow10[exponent];
+    out_value = negative ? -v : v;
+    out_end = p;
+    out_integer = integer;
+    return true;
+}
+
+}  // namespace
+
 void Lexer::lex_number() {
     const char* start = m_p;
-    while (m_p < m_end && !ends_word(*m_p)) ++m_p;
-    const char* first = start;
-    if (*first == '+') ++first;
+    {
+        const char* end = nullptr;
+        double value = 0.0;
+        bool integer = true;
+        if (fast_number(start, m_end, end, value, integer) && std::fabs(value) <= k_float_max) {
+            m_p = end;
+            m_token.type = TokenType::number;
+            m_token.number = value;
+            m_token.integer = integer;
+            return;
+        }
+    }
+    // One pass to the end of the word, noting whether it is written as an integer.
+    const char* p = m_p;
     bool integer = true;
-    for (const char* q = first; q < m_p; ++q)
-        if (*q == '.' || *q == 'e' || *q == 'E') integer = false;
+    while (p < m_end && !ends_word(*p)) {
+        const char c = *p++;
+        integer &= c != '.' && c != 'e' && c != 'E';
+    }
+    m_p = p;
+    const char* first = start + (*start == '+');
     double value = 0.0;
     auto [ptr, ec] = std::from_chars(first, m_p, value);
+    if (ec == std::errc() && ptr == m_p && first != m_p && std::fabs(value) <= k_float_max) {
+        m_token.type = TokenType::number;
+        m_token.number = value;
+        m_token.integer = integer;
+        return;
+    }
     const std::string_view text(start, static_cast<size_t>(m_p - start));
     if (ec == std::errc::result_out_of_range && ptr == m_p &&
         (text.find("e-") != std::string_view::npos || text.find("E-") != std::string_view::npos)) {

@@ -44,6 +44,11 @@ class Lexer {
     const Token& current() const { return m_token; }
 
     SourceLoc loc(const Token& token) const { return {m_file, token.line, token.column}; }
+    /// Bytes from the current position to the next ']' byte (or to the end), for sizing arrays
+    /// before they are read; amortised O(1) per call.
+    size_t bytes_before_bracket() const;
+    /// Bytes consumed so far.
+    size_t offset() const { return static_cast<size_t>(m_p - m_begin); }
     /// The location just after the last byte read (for "ends early" messages).
     SourceLoc here() const;
     const std::shared_ptr<const std::string>& file() const { return m_file; }
@@ -56,9 +61,12 @@ class Lexer {
     void error(int line, int column, std::string message);
     int column_of(const char* p) const { return static_cast<int>(p - m_line_start) + 1; }
 
+    const char* m_begin;
     const char* m_p;
     const char* m_end;
     const char* m_line_start;
+    mutable const char* m_bracket_from = nullptr;  // bytes_before_bracket searched from here
+    mutable const char* m_bracket = nullptr;       // ... and found the next ']' here (or end)
     int m_line = 1;
     Token m_token;
     std::string m_scratch;                         // strings with escapes

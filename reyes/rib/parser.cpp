@@ -66,6 +66,10 @@ struct Parser::Values {
             first_fraction = d;
         }
     }
+    void reserve(size_t n) {
+        floats.reserve(floats.size() + n);
+        if (ints) ints->reserve(ints->size() + n);
+    }
     void add(const float* f, size_t n) {
         for (size_t i = 0; i < n; ++i) add(static_cast<double>(f[i]));
     }
@@ -153,6 +157,11 @@ bool Parser::read_array(Values& out) {
     const Token open = token();
     bool numbers = false;
     bool strings = false;
+    // After the first values, room for the rest at the bytes per value seen so far (and an
+    // eighth more), so a large array is written once instead of copied as it grows.
+    constexpr size_t k_sample = 64;
+    const size_t start = m_lexer.offset();
+    size_t sampled = 0;
     advance();
     for (;;) {
         const Token& t = token();
@@ -171,6 +180,12 @@ bool Parser::read_array(Values& out) {
                     out.add(t.number);
                 } else {
                     out.add(t.floats, t.float_count);
+                }
+                if (sampled == 0 && out.floats.size() >= k_sample) {
+                    sampled = out.floats.size();
+                    const size_t used = m_lexer.offset() - start;
+                    const size_t rest = m_lexer.bytes_before_bracket();
+                    out.reserve(rest / std::max<size_t>(used / sampled, 1) * 9 / 8 + 16);
                 }
                 break;
             case TokenType::string:

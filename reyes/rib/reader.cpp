@@ -50,15 +50,15 @@ std::string Reader::resolve_path(const std::string& name, const SourceLoc& from,
 
 bool Reader::read_path(const std::string& path, const SourceLoc& from, std::string_view request,
                        RequestHandler& handler, int depth) {
-    std::string bytes;
+    ByteBuffer bytes;
     std::string why;
-    if (!read_whole_file(path, bytes, why)) {
+    if (!read_file_bytes(path, bytes, why)) {
         m_diagnostics.error(from, request, fmt::format("cannot read \"{}\": {}", path, why));
         return false;
     }
     const std::string canonical = canonical_name(path);
     m_open.push_back(canonical);
-    read_bytes(bytes, path, handler, depth);
+    read_bytes(bytes.view(), path, handler, depth);
     m_open.pop_back();
     return true;
 }
@@ -66,12 +66,12 @@ bool Reader::read_path(const std::string& path, const SourceLoc& from, std::stri
 void Reader::read_bytes(std::string_view bytes, const std::string& name, RequestHandler& handler,
                         int depth) {
     auto file = std::make_shared<const std::string>(name);
-    std::string inflated;
+    ByteBuffer inflated;
     std::string gzip_error;
     InflateStatus status = InflateStatus::ok;
     if (is_gzip(bytes)) {
         status = gunzip(bytes, inflated, gzip_error);
-        bytes = inflated;
+        bytes = inflated.view();
     }
     const bool was_recording = m_recording != nullptr;
     Lexer lexer(bytes, file);

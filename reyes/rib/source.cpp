@@ -1,13 +1,17 @@
-// File reading and gzip inflation for RIB input.
+// File mapping/reading and gzip inflation for RIB input.
 #include "reyes/rib/source.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdio>
+#include <cstdlib>
 #include <cstring>
-#include <memory>
+#include <new>
 
 namespace tress::rib {
 
@@ -16,7 +20,7 @@ bool is_gzip(std::string_view bytes) {
            static_cast<unsigned char>(bytes[1]) == 0x8b;
 }
 
-InflateStatus gunzip(std::string_view in, std::string& out, std::string& error) {
+InflateStatus gunzip(std::string_view in, ByteBuffer& out, std::string& error) {
     out.clear();
     z_stream z{};
     // 15 + 16: a gzip wrapper (not raw deflate or zlib).
@@ -35,15 +39,18 @@ InflateStatus gunzip(std::string_view in, std::string& out, std::string& error) 
             size_t(t[0]) | size_t(t[1]) << 8 | size_t(t[2]) << 16 | size_t(t[3]) << 24;
         guess = std::min(isize + 1, in.size() * 1032);
     }
-    out.resize(std::max<size_t>(guess, 4096));
+    out.reserve(std::max<size_t>(guess, 4096));
     size_t produced = 0;
     InflateStatus status = InflateStatus::ok;
     for (;;) {
-        if (produced == out.size()) out.resize(out.size() * 2);
+        if (produced == out.capacity()) out.reserve(out.capacity() * 2);
+        // zlib counts in 32 bits: hand it at most 1 GB at a time.
+        const size_t room = std::min<size_t>(out.capacity() - produced, size_t(1) << 30);
         z.next_out = reinterpret_cast<Bytef*>(out.data() + produced);
-        z.avail_out = static_cast<uInt>(out.size() - produced);
+        z.avail_out = static_cast<uInt>(room);
         const int rc = inflate(&z, Z_NO_FLUSH);
-        produced = out.size() - z.avail_out;
+        produced += room - z.avail_out;
+        out.set_size(produced);
         if (rc == Z_STREAM_END) {
             // Another gzip member may follow (concatenated streams, as `cat a.gz b.gz`).
             if (z.avail_in > 0 &&
@@ -66,24 +73,82 @@ InflateStatus gunzip(std::string_view in, std::string& out, std::string& error) 
         break;
     }
     inflateEnd(&z);
-    out.resize(produced);
+    out.set_size(produced);
     return status;
 }
 
-bool read_whole_file(const std::string& path, std::string& out, std::string& error) {
-    std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
-    if (!f) {
-        error = std::strerror(errno);
-        return false;
-    }
+namespace {
+
+constexpr size_t k_huge_page = size_t(2) << 20;
+
+}  // namespace
+
+void ByteBuffer::Free::operator()(char* p) const {
+    std::free(p);
+}
+
+void ByteBuffer::reserve(size_t capacity) {
+    if (capacity <= m_capacity) return;
+    const bool huge = capacity >= k_huge_page;
+    if (huge) capacity = (capacity + k_huge_page - 1) / k_huge_page * k_huge_page;
+    char* p = static_cast<char*>(huge ? std::aligned_alloc(k_huge_page, capacity)
+                                      : std::malloc(capacity));
+    if (!p) throw std::bad_alloc();
+    // A hint: the kernel may decline (THP off), and then this is an ordinary buffer.
+    if (huge) madvise(p, capacity, MADV_HUGEPAGE);
+    if (m_size) std::memcpy(p, m_data.get(), m_size);
+    m_data.reset(p);
+    m_capacity = capacity;
+}
+
+void ByteBuffer::clear() {
+    m_data.reset();
+    m_size = m_capacity = 0;
+}
+
+bool read_file_bytes(const std::string& path, ByteBuffer& out, std::string& error) {
     out.clear();
-    char buffer[1 << 16];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, f.get())) > 0) out.append(buffer, n);
-    if (std::ferror(f.get())) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
         error = std::strerror(errno);
         return false;
     }
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    struct stat st {};
+    if (fstat(fd, &st) != 0) {
+        error = std::strerror(errno);
+        return false;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        error = std::strerror(EISDIR);
+        return false;
+    }
+    // Regular files have a known size (one byte more sees the end in the first pass); pipes
+    // and devices grow the buffer by doubling.
+    constexpr size_t k_block = size_t(1) << 20;
+    out.reserve(S_ISREG(st.st_mode) ? static_cast<size_t>(st.st_size) + 1 : k_block);
+    for (;;) {
+        if (out.size() == out.capacity()) out.reserve(2 * out.capacity());
+        const size_t room = std::min(k_block, out.capacity() - out.size());
+        const ssize_t n = ::read(fd, out.data() + out.size(), room);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            error = std::strerror(errno);
+            out.clear();
+            return false;
+        }
+        if (n == 0) return true;
+        out.set_size(out.size() + static_cast<size_t>(n));
+    }
+}
+
+bool read_whole_file(const std::string& path, std::string& out, std::string& error) {
+    ByteBuffer bytes;
+    if (!read_file_bytes(path, bytes, error)) return false;
+    out.assign(bytes.view());
     return true;
 }
 

@@ -32,7 +32,7 @@ WorldBegin
   AttributeEnd
 WorldEnd
 RIB
-  echo "== $strands strands, 1920x1080, constant shading, threads=${threads:-all}"
+  echo "== $strands strands, 1920x1080, constant shading, threads=${threads:-all}; $(uptime)"
   /usr/bin/time -f "wall %e s, peak RSS %M KB" "$tress" render "$work/scene$strands.rib" \
     -o "$work/out.exr" --threads "$threads" --stats --no-progress 2>&1 |
     grep -E "micropolygons|vertices shaded|pixel samples|peak|time/|wall|diced|culled" || true

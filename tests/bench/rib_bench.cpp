@@ -1,15 +1,23 @@
 // RIB reading throughput on a groom-sized file: one Curves request with 100,000 b-spline strands
 // of 10 CVs (P, varying width, uniform ids), as ASCII, gzip-compressed ASCII and binary RIB.
-// Reports bytes of RIB text (or file bytes) per second. Run: build/tests/rib_bench
+// Reports bytes of RIB text (or file bytes) per second. BM_LoadGroomScene is the whole load of
+// tests/bench/pipeline_bench.sh's scene (the 100,000-strand `tress groom` fragment read from a
+// file, scene builder and curve conversion included): what `tress render --stats` reports as
+// time/load. Run: build/tests/bench/rib_bench (CPU time is the number to compare).
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 #include <zlib.h>
 
+#include <unistd.h>
+
 #include <bit>
 #include <cstdint>
+#include <filesystem>
 #include <string>
 
+#include "reyes/groom.h"
 #include "reyes/rib/reader.h"
+#include "reyes/scene_builder.h"
 
 namespace {
 
@@ -124,9 +132,61 @@ void BM_ReadBinaryGroom(benchmark::State& state) {
     read(state, binary_groom());
 }
 
+// The pipeline benchmark's scene, written once to a temporary directory: `tress groom --strands
+// 100000 --style wavy --length 1.1 --root-width 0.004 --tip-width 0.001 --seed 3 --sphere 1
+// --cap-angle 75` (8 bezier segments, 1000 curves per request) read by a scene file.
+const std::string& pipeline_scene() {
+    static const std::string path = [] {
+        const auto dir = std::filesystem::temp_directory_path() /
+                         fmt::format("tress_rib_bench_{}", static_cast<long>(getpid()));
+        std::filesystem::create_directories(dir);
+        GroomOptions o;
+        o.strands = 100000;
+        o.style = GroomStyle::wavy;
+        o.length = 1.1f;
+        o.root_width = 0.004f;
+        o.tip_width = 0.001f;
+        o.seed = 3;
+        o.sphere_radius = 1.0f;
+        o.cap_angle_deg = 75.0f;
+        o.segments = 8;
+        if (auto err = write_groom(o, (dir / "hair.rib").string(), false)) {
+            fmt::print(stderr, "{}\n", *err);
+            std::exit(1);
+        }
+        const std::string scene = (dir / "scene.rib").string();
+        std::FILE* f = std::fopen(scene.c_str(), "w");
+        std::fputs("Format 1920 1080 1\nProjection \"perspective\" \"fov\" 30\n"
+                   "Translate 0 -0.2 6\nRotate -12 1 0 0\nWorldBegin\nSurface \"constant\"\n"
+                   "Sphere 0.98 -0.98 0.98 360\nReadArchive \"hair.rib\"\nWorldEnd\n",
+                   f);
+        std::fclose(f);
+        std::atexit([] {
+            std::error_code ec;
+            std::filesystem::remove_all(std::filesystem::path(pipeline_scene()).parent_path(), ec);
+        });
+        return scene;
+    }();
+    return path;
+}
+
+void BM_LoadGroomScene(benchmark::State& state) {
+    const std::string& path = pipeline_scene();
+    size_t primitives = 0;
+    for (auto _ : state) {
+        Diagnostics diagnostics;
+        Scene scene;
+        if (!load_scene(path, SceneOverrides{}, diagnostics, scene)) state.SkipWithError("errors");
+        primitives = scene.primitives.size();
+        benchmark::DoNotOptimize(primitives);
+    }
+    state.counters["primitives"] = static_cast<double>(primitives);
+}
+
 BENCHMARK(BM_ReadAsciiGroom)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadGzipGroom)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadBinaryGroom)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LoadGroomScene)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

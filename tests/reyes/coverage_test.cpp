@@ -3,6 +3,7 @@
 #include "support/render_helpers.h"
 
 #include "reyes/util/math.h"
+#include "reyes/util/stats.h"
 
 #include <cmath>
 
@@ -92,6 +93,32 @@ TEST(Coverage, OpaqueOccludesTransparentCompositesFrontToBack) {
             EXPECT_NEAR(img.at(x, y, 2), 0.5f, 1e-5f);
             EXPECT_NEAR(img.at(x, y, 3), 1.0f, 1e-5f);
         }
+}
+
+TEST(Coverage, MicropolygonsBehindOpaqueSamplesAreSkippedExactly) {
+    // An opaque red rectangle over x < 0.3 in front of a blue plane over everything, in one
+    // bucket: the plane's grids straddling the rectangle's edge are sampled, but their
+    // micropolygons under the rectangle are skipped by the hider's depth test. The image must
+    // still be red left of the edge and blue right of it (to the film's float rounding).
+    const std::string rib = ortho_header(32, 3) +
+                            "Option \"limits\" \"bucketsize\" [32 32]\nWorldBegin\n"
+                            "Surface \"constant\"\nAttributeBegin\nColor [0 0 1]\nTranslate 0 0 6\n"
+                            "Polygon \"P\" [-2 -2 0 2 -2 0 2 2 0 -2 2 0]\nAttributeEnd\n"
+                            "AttributeBegin\nColor [1 0 0]\nTranslate 0 0 5\n"
+                            "Polygon \"P\" [-2 -2 0 0.3 -2 0 0.3 2 0 -2 2 0]\nAttributeEnd\n"
+                            "WorldEnd\n";
+    stats::reset();
+    const Image img = render_rib(rib);
+    EXPECT_GT(stats::snapshot().at("hider/micropolygons behind every sample under them").value, 0);
+    // The edge x = 0.3 is raster x = 20.8.
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x) {
+            ASSERT_NEAR(img.at(x, y, 3), 1.0f, 1e-5f) << x << "," << y;
+            if (x == 20) continue;
+            ASSERT_NEAR(img.at(x, y, 0), x < 20 ? 1.0f : 0.0f, 1e-5f) << x << "," << y;
+            ASSERT_NEAR(img.at(x, y, 2), x < 20 ? 0.0f : 1.0f, 1e-5f) << x << "," << y;
+        }
+    EXPECT_NEAR(channel_sum(img, 0), 20.8 * 32, 0.01 * 20.8 * 32);
 }
 
 }  // namespace

@@ -129,6 +129,31 @@ TEST(Patches, BilinearInterpolatesCornersInRispecOrder) {
     for (const Vec3f& n : g.N) EXPECT_GT(glm::dot(n, glm::normalize(Vec3f(0, -2, 1))), 0.9999f);
 }
 
+TEST(Patches, UserNormalReplacesTheGeometricOneAndIsNotFlipped) {
+    // A flat patch in z = 1 whose supplied normals lean outwards at the corners, as a smoothed
+    // mesh's would; Orientation "inside" must not flip them (it flips only the geometric normal).
+    const std::vector<Vec3f> p = {{0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {2, 2, 1}};
+    const std::vector<Vec3f> n = {{-1, -1, -2}, {1, -1, -2}, {-1, 1, -2}, {1, 1, -2}};
+    PrimvarData N{"N", Interp::varying, 3, {}};
+    for (const Vec3f& q : n) N.values.insert(N.values.end(), {q.x, q.y, q.z});
+    for (bool reverse : {false, true}) {
+        std::string error;
+        const auto prim = make_patch(default_attributes(reverse), 1, false, basis("bezier"),
+                                     basis("bezier"), {points(p), N}, &error);
+        ASSERT_TRUE(prim) << error;
+        const Grid g = dice(*prim, 4, 4);
+        for (int j = 0; j <= 4; ++j)
+            for (int i = 0; i <= 4; ++i) {
+                const float u = i / 4.0f, v = j / 4.0f;
+                const Vec3f want = glm::normalize(glm::mix(glm::mix(n[0], n[1], u),
+                                                           glm::mix(n[2], n[3], u), v));
+                const Vec3f got = g.N[g.index(i, j)];
+                EXPECT_NEAR(glm::length(got - want), 0.0f, 1e-5f) << i << "," << j << " " << reverse;
+            }
+        EXPECT_TRUE(g.primvars.empty()) << "N is the normal, not an extra variable";
+    }
+}
+
 TEST(Patches, VertexPrimvarsFollowTheBasis) {
     Pcg32 rng(7);
     const std::vector<Vec3f> p = random_net(rng);

@@ -1,7 +1,9 @@
 // Pipeline properties: filters, crop windows, determinism across threads, exposure.
 #include "support/render_helpers.h"
 
+#include "reyes/film.h"
 #include "reyes/filter.h"
+#include "reyes/hider.h"
 #include "reyes/util/stats.h"
 
 #include <fmt/format.h>
@@ -63,6 +65,77 @@ TEST(Filter, EveryFilterReproducesAFlatField) {
                 ASSERT_NEAR(img.at(x, y, 2), 1.0f, 1e-5f) << f;
             }
     }
+}
+
+TEST(Filter, FilmMatchesADirectWeightedSumOverEverySample) {
+    // One opaque quad with varying colour over part of a 12x10 sample region; the film's tables
+    // (only the offsets that reach the bucket's pixels) must give the plain double-precision
+    // weighted sum over all samples of the region.
+    ShadedGrid g;
+    g.nu = g.nv = 2;
+    g.raster = {Vec3f(1.3f, 0.7f, 5.0f), Vec3f(10.2f, 1.1f, 5.0f), Vec3f(1.1f, 9.4f, 5.0f),
+                Vec3f(9.8f, 8.9f, 6.0f)};
+    g.Ci = {Color3f(1, 0, 0), Color3f(0, 1, 0), Color3f(0, 0, 1), Color3f(1, 1, 0.5f)};
+    g.Oi.assign(4, Color3f(1.0f));
+    HiderSettings hs;
+    hs.samples_x = 3, hs.samples_y = 2, hs.seed = 7;
+    BucketHider hider(hs, 0, 0, 12, 10);
+    hider.sample(g, 0);
+    hider.resolve();
+    const int x0 = 2, y0 = 3, x1 = 10, y1 = 8;
+    for (const PixelFilter f : {PixelFilter{FilterKind::gaussian, 2.0f, 2.0f},
+                                PixelFilter{FilterKind::catmull_rom, 4.0f, 3.0f},
+                                PixelFilter{FilterKind::triangle, 3.0f, 2.0f},
+                                PixelFilter{FilterKind::box, 1.0f, 1.0f}}) {
+        Image img;
+        img.allocate(x1 - x0, y1 - y0, {"R", "G", "B", "A"});
+        FilmSettings fs;
+        fs.filter = f;
+        fs.crop_x0 = x0, fs.crop_y0 = y0;
+        filter_pixels(hider, fs, x0, y0, x1, y1, img);
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                double acc[4] = {0, 0, 0, 0}, weight = 0.0;
+                for (int py = 0; py < 10; ++py)
+                    for (int px = 0; px < 12; ++px)
+                        for (int s = 0; s < hider.samples_per_pixel(); ++s) {
+                            const Vec2f p = hider.sample_position(px, py, s);
+                            const double w = f.eval(p.x - (x + 0.5f), p.y - (y + 0.5f));
+                            const float* v = hider.sample_value(px, py, s);
+                            for (int c = 0; c < 4; ++c) acc[c] += w * v[c];
+                            weight += w;
+                        }
+                for (int c = 0; c < 4; ++c)
+                    ASSERT_NEAR(img.at(x - x0, y - y0, c), acc[c] / weight, 1e-5)
+                        << int(f.kind) << " pixel " << x << "," << y << " channel " << c;
+            }
+    }
+}
+
+TEST(Pipeline, GeometryIsSplitBandByBand) {
+    // 128 short horizontal strands stacked from top to bottom, 4 segments each: pieces below the
+    // band of buckets being rendered wait unsplit, so far fewer than all the leaves (and the
+    // pieces still waiting) are held at once.
+    constexpr int n = 128;
+    std::string rib = ortho_header(128, 2) + "Option \"limits\" \"bucketsize\" [16 8]\nWorldBegin\n"
+                      "Surface \"constant\"\nTranslate 0 0 5\nCurves \"linear\" [";
+    for (int i = 0; i < n; ++i) rib += "5 ";
+    rib += "] \"nonperiodic\" \"P\" [";
+    for (int i = 0; i < n; ++i) {
+        const float y = -0.95f + 1.9f * i / (n - 1);
+        for (int k = 0; k < 5; ++k) rib += fmt::format("{} {} 0 ", -0.5f + 0.25f * k, y);
+    }
+    rib += "] \"constantwidth\" 0.01\nWorldEnd\n";
+    stats::reset();
+    const Image img = render_rib(rib, 2);
+    const auto st = stats::snapshot();
+    const int64_t leaves = st.at("geometry/diceable pieces").value;
+    const int64_t peak = st.at("memory/peak leaves and waiting pieces in flight").value;
+    EXPECT_GE(leaves, 4 * n);
+    EXPECT_GT(peak, 0);
+    EXPECT_LT(peak * 4, leaves);
+    // Every strand is still there: 1 x 0.01 units = 64 x 0.64 pixels each.
+    EXPECT_NEAR(channel_sum(img, 3), n * 64 * 0.64, 0.01 * n * 64 * 0.64);
 }
 
 TEST(Pipeline, OneAndTwoThreadsGiveIdenticalImages) {

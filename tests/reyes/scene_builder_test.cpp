@@ -3,6 +3,8 @@
 
 #include "reyes/scene_builder.h"
 
+#include <fmt/format.h>
+
 #include <filesystem>
 #include <fstream>
 
@@ -37,6 +39,30 @@ TEST(SceneBuilder, UnbalancedBlocksAreLocatedErrors) {
     EXPECT_TRUE(has(l, "t.rib:2:1: error: AttributeBegin is never closed [AttributeBegin]"));
     const Loaded m = load("WorldBegin\n");
     EXPECT_TRUE(has(m, "t.rib:1:1: error: WorldBegin is never closed"));
+}
+
+TEST(SceneBuilder, UnknownStrategyIsALocatedErrorAndStopsTheLoad) {
+    const Loaded bad = load("Option \"tress\" \"string strategy\" \"foo\"\nWorldBegin\nWorldEnd\n");
+    EXPECT_FALSE(bad.ok);
+    ASSERT_EQ(bad.diagnostics.size(), 1u);
+    EXPECT_EQ(bad.diagnostics[0].str(),
+              "t.rib:1:16: error: unknown strategy \"foo\" (expected mis, light, bsdf or "
+              "uniform) [Option]");
+    EXPECT_EQ(bad.scene.options.strategy, "mis");  // the default stays
+    // Names are exact: no case folding, no prefixes.
+    EXPECT_FALSE(load("Option \"tress\" \"string strategy\" \"MIS\"\n").ok);
+    EXPECT_FALSE(load("Option \"tress\" \"string strategy\" \"\"\n").ok);
+    const Loaded number = load("Option \"tress\" \"float strategy\" 2\n");
+    EXPECT_FALSE(number.ok);
+    EXPECT_TRUE(has(number, "t.rib:1:16: error: \"strategy\" must be a string"));
+    for (const char* name : {"mis", "light", "bsdf", "uniform"}) {
+        const Loaded good = load(fmt::format("Option \"tress\" \"string strategy\" \"{}\"\n"
+                                             "WorldBegin\nWorldEnd\n",
+                                             name));
+        EXPECT_TRUE(good.ok) << name;
+        EXPECT_TRUE(good.diagnostics.empty()) << name;
+        EXPECT_EQ(good.scene.options.strategy, name);
+    }
 }
 
 TEST(SceneBuilder, TransformsComposeLikeRISpec) {

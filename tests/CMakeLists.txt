@@ -38,6 +38,7 @@ tress_test_folder(lights tress_lights)
 tress_test_folder(shading tress_shading)
 tress_test_folder(reyes tress_reyes)
 tress_test_folder(integration tress_reyes)
+tress_test_folder(accuracy tress_reyes)
 
 if(TRESS_BUILD_BENCHMARKS)
   file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)

@@ -3,10 +3,7 @@
 #include "reyes/util/sampling.h"
 #include "reyes/util/stats.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_reduce.h>
-
-#include <memory>
+#include <cmath>
 
 namespace tress {
 
@@ -20,7 +17,42 @@ const stats::Counter s_table_bytes("lights/environment table memory", stats::Kin
 // compensation would only remove samples from where they are still useful.
 constexpr double k_min_compensated_share = 0.01;
 
+// A bound on the error of each component of a sampled light-space direction as texel() sees it:
+// latlong_direction (float sin theta, 2 pi u, sincos: ~3 roundings), the rotation to render
+// space, normalisation and the rotation back (each ~5 roundings of ulp(1)/2 = 6e-8, plus the
+// float Gram-Schmidt frame's departure from orthonormality, ~3e-7): about 1.5e-6, taken 2.7x.
+constexpr double k_direction_error = 4e-6;
+// texel()'s own rounding on top: atan2 (ulp(pi) = 2.4e-7), the scale to texel units and, for
+// the azimuth, the wrap u + 1 (relative 6e-8 of 2 pi each): radians.
+constexpr double k_lookup_error = 1.5e-6;
+
 }  // namespace
+
+// Where in each row's texels a sample is far enough from the texel's edges that rounding cannot
+// move its direction into another texel (so sample() may skip the look-up).
+std::vector<EnvironmentLight::SafeInterior> EnvironmentLight::safe_interiors(int width,
+                                                                          int height) {
+    constexpr double pi = 3.14159265358979323846;
+    std::vector<SafeInterior> safe(height);
+    for (int y = 0; y < height; ++y) {
+        const double t0 = pi * y / height, t1 = pi * (y + 1) / height;
+        const double c0 = y == 0 ? 1.0 : std::cos(t0), c1 = y + 1 == height ? -1.0 : std::cos(t1);
+        // theta = atan2(rho, z) moves by at most |d rho| + |d z|.
+        const double m = 2.0 * k_direction_error + k_lookup_error;
+        const double rho = std::min(std::sin(t0), std::sin(t1));
+        if (!(t1 - t0 > 2.0 * m) || !(rho > 0.0)) continue;
+        // cos theta is linear in fraction.y across the texel; round the bounds inwards.
+        const double lo = (c0 - std::cos(t0 + m)) / (c0 - c1);
+        const double hi = (c0 - std::cos(t1 - m)) / (c0 - c1);
+        // The azimuth moves by at most 2 error / rho; in texel widths:
+        const double x = (2.0 * k_direction_error / rho + k_lookup_error) * width / (2.0 * pi);
+        if (!(x < 0.5) || !(lo < hi)) continue;
+        safe[y].y_lo = std::nextafter(static_cast<float>(lo), 1.0f);
+        safe[y].y_hi = std::nextafter(static_cast<float>(hi), 0.0f);
+        safe[y].x = std::nextafter(static_cast<float>(x), 1.0f);
+    }
+    return safe;
+}
 
 EnvironmentLight::EnvironmentLight(const Mat3f& light_from_render, RgbImage map,
                                    const Color3f& constant, bool camera_visible)
@@ -35,62 +67,17 @@ EnvironmentLight::EnvironmentLight(const Mat3f& light_from_render, RgbImage map,
     const stats::ScopedTimer timer(s_table_time);
     m_grid = LatLongGrid(map.width, map.height);
     m_rgb = std::move(map.rgb);
-    const int w = map.width, h = map.height;
-    // Luminance once per texel (rows in parallel), and the solid-angle-weighted integral.
-    std::unique_ptr<float[]> lum(new float[static_cast<size_t>(w) * h]);
-    const double integral = tbb::parallel_reduce(
-        tbb::blocked_range<int>(0, h, std::max(1, 16384 / w)), 0.0,
-        [&](const tbb::blocked_range<int>& rows, double acc) {
-            for (int y = rows.begin(); y != rows.end(); ++y) {
-                const size_t base = static_cast<size_t>(y) * w;
-                double row = 0.0;
-                for (int x = 0; x < w; ++x) {
-                    const float* c = &m_rgb[3 * (base + x)];
-                    lum[base + x] = luminance({c[0], c[1], c[2]});
-                    row += lum[base + x];
-                }
-                acc += row * m_grid.texel_solid_angle_exact(y);
-            }
-            return acc;
-        },
-        std::plus<double>());
-    m_fluence = static_cast<float>(integral);
-    if (!(integral > 0.0)) return;  // all black: nothing to sample, no table
-
-    m_full = PiecewiseConstant2D(w, h, [&](int y, std::span<double> row) {
-        const double omega = m_grid.texel_solid_angle_exact(y);
-        const float* l = &lum[static_cast<size_t>(y) * w];
-        for (int x = 0; x < w; ++x) row[x] = l[x] * omega;
-    });
-    s_tables_built.add();
-
-    // Integral of max(L - mean, 0): decides whether the compensated table is worth having.
-    const double mean = integral / (4.0 * 3.14159265358979323846);
-    const double excess = tbb::parallel_reduce(
-        tbb::blocked_range<int>(0, h, std::max(1, 16384 / w)), 0.0,
-        [&](const tbb::blocked_range<int>& rows, double acc) {
-            for (int y = rows.begin(); y != rows.end(); ++y) {
-                const float* l = &lum[static_cast<size_t>(y) * w];
-                double row = 0.0;
-                for (int x = 0; x < w; ++x) row += std::max(l[x] - mean, 0.0);
-                acc += row * m_grid.texel_solid_angle_exact(y);
-            }
-            return acc;
-        },
-        std::plus<double>());
-    if (excess > k_min_compensated_share * integral) {
-        m_mis = PiecewiseConstant2D(w, h, [&](int y, std::span<double> row) {
-            const double omega = m_grid.texel_solid_angle_exact(y);
-            const float* l = &lum[static_cast<size_t>(y) * w];
-            for (int x = 0; x < w; ++x) row[x] = std::max(l[x] - mean, 0.0) * omega;
-        });
-        s_tables_built.add();
-    }
+    m_tables = build_env_tables(m_grid, m_rgb, constant, k_min_compensated_share, m_rejected);
+    m_fluence = static_cast<float>(m_tables.integral);
+    if (!(m_tables.integral > 0.0)) return;  // all black: nothing to sample, no table
+    s_tables_built.add(m_tables.compensated.valid() ? 2 : 1);
+    m_safe = safe_interiors(map.width, map.height);
     s_table_bytes.add(static_cast<int64_t>(memory_bytes()));
 }
 
 size_t EnvironmentLight::memory_bytes() const {
-    return m_rgb.size() * sizeof(float) + m_full.memory_bytes() + m_mis.memory_bytes();
+    return m_rgb.size() * sizeof(float) + m_tables.full.memory_bytes() +
+           m_tables.compensated.memory_bytes() + m_safe.size() * sizeof(SafeInterior);
 }
 
 bool EnvironmentLight::prepare(const Vec3f& p, LightPoint& lp) const {
@@ -108,13 +95,23 @@ bool EnvironmentLight::sample(const LightPoint&, Vec2f u, LightTable table,
         out.distance = k_infinity;
         return true;
     }
-    const PiecewiseConstant2D& dist = table_for(table);
-    const PiecewiseConstant2D::Sample s = dist.sample(u);
-    out.wi = glm::normalize(m_render_from_light * m_grid.direction(s.cell.x, s.cell.y, s.fraction));
-    // Look the texel up again from the render-space direction, exactly as pdf() and eval() do,
-    // so that the three agree bit for bit even when rounding lands on a texel boundary.
-    const Vec2i t = m_grid.texel(m_light_from_render * out.wi);
-    out.pdf = texel_pdf(dist, t);
+    const EnvTable& dist = table_for(table);
+    const EnvTable::Sample s = dist.sample(u);
+    // Start the fetch of the texel's radiance now; it overlaps the trigonometry below.
+    const float* rgb = &m_rgb[3 * (static_cast<size_t>(s.texel.y) * m_grid.width() + s.texel.x)];
+    __builtin_prefetch(rgb);
+    __builtin_prefetch(rgb + 2);
+    out.wi = glm::normalize(m_render_from_light *
+                            m_grid.direction(s.texel.x, s.texel.y, s.fraction));
+    // pdf() and eval() find the texel from the render-space direction; do the same unless the
+    // sample is so far inside its texel that rounding cannot have moved it out, so that the
+    // three agree bit for bit even when a sample lands on a texel boundary.
+    const SafeInterior& safe = m_safe[s.texel.y];
+    Vec2i t = s.texel;
+    if (!(s.fraction.y > safe.y_lo && s.fraction.y < safe.y_hi && s.fraction.x > safe.x &&
+          s.fraction.x < 1.0f - safe.x))
+        t = m_grid.texel(m_light_from_render * out.wi);
+    out.pdf = dist.pdf(t);
     if (!(out.pdf > 0.0f)) return false;
     out.Li = texel_rgb(t);
     out.distance = k_infinity;
@@ -124,7 +121,7 @@ bool EnvironmentLight::sample(const LightPoint&, Vec2f u, LightTable table,
 float EnvironmentLight::pdf(const LightPoint&, const Vec3f& wi, LightTable table) const {
     if (!(m_fluence > 0.0f)) return 0.0f;
     if (!has_map()) return pdf_uniform_sphere();
-    return texel_pdf(table_for(table), m_grid.texel(m_light_from_render * wi));
+    return table_for(table).pdf(m_grid.texel(m_light_from_render * wi));
 }
 
 bool EnvironmentLight::eval(const LightPoint&, const Vec3f& wi, LightTable table,
@@ -142,7 +139,7 @@ bool EnvironmentLight::eval(const LightPoint&, const Vec3f& wi, LightTable table
     }
     const Vec2i t = m_grid.texel(m_light_from_render * wi);
     out.Le = texel_rgb(t);
-    out.pdf = texel_pdf(table_for(table), t);
+    out.pdf = table_for(table).pdf(t);
     return true;
 }
 

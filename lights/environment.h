@@ -1,19 +1,21 @@
 // The environment light (PxrDomeLight, LightSource "envlight"): radiance from a lat-long HDR map
 // at infinity, or a constant colour. Importance sampling picks a texel with probability
-// proportional to luminance x texel solid angle from a piecewise-constant 2-D table
-// (reyes/util/distribution.h), then a direction uniformly in solid angle inside the texel, so
-// the density is piecewise constant per unit solid angle and exactly proportional to the
-// nearest-texel luminance that radiance() returns: pdf = P(texel) / solid_angle(texel). A second
-// table implements MIS compensation (Karlik, Sik, Vevoda, Skrivan, Krivanek 2019, "MIS
-// Compensation: Optimizing Sampling Techniques in Multiple Importance Sampling", eq. 12 with
-// the mean as offset): weights max(L - mean, 0); when the map is nearly constant (the excess
-// over the mean is under 1% of the integral) it falls back to the full table. Axis convention:
+// proportional to luminance x texel solid angle (lights/env_table.h), then a direction uniformly
+// in solid angle inside the texel, so the density is piecewise constant per unit solid angle and
+// exactly proportional to the nearest-texel luminance that radiance() returns:
+// pdf = P(texel) / solid_angle(texel). A second table implements MIS compensation (Karlik, Sik,
+// Vevoda, Skrivan, Krivanek 2019, "MIS Compensation: Optimizing Sampling Techniques in Multiple
+// Importance Sampling", eq. 12 with the mean as offset): weights max(L - mean, 0); when the map
+// is nearly constant (the excess over the mean is under 1% of the integral) it falls back to the
+// full table. sample() reports the texel pdf() and eval() find from the returned direction: it
+// looks the texel up again unless the sample lies farther inside its texel than the rounding of
+// the direction can move it (see k_direction_error in environment.cpp). Axis convention:
 // lights/latlong.h. Thread-safety: immutable after construction.
 #pragma once
 
 #include "lights/latlong.h"
 #include "lights/light.h"
-#include "reyes/util/distribution.h"
+#include "lights/env_table.h"
 
 #include <string>
 #include <vector>
@@ -22,9 +24,10 @@ namespace tress {
 
 class EnvironmentLight final : public Light {
 public:
-    /// A map (rgb already scaled by intensity, exposure and colour; sanitised) or, when `map`
-    /// is empty, the constant radiance `constant`. `light_from_render` must be a rotation
-    /// (or a reflection): directions only.
+    /// A map, whose texels are multiplied by `constant` (intensity x 2^exposure x colour) and
+    /// sanitised (see rejected_texels()), or, when `map` is empty, the constant radiance
+    /// `constant`. `light_from_render` must be a rotation
+    /// (or a reflection) with orthonormal columns to float precision: directions only.
     EnvironmentLight(const Mat3f& light_from_render, RgbImage map, const Color3f& constant,
                      bool camera_visible);
 
@@ -49,32 +52,41 @@ public:
     bool has_map() const { return m_grid.width() > 0; }
     /// True when LightTable::mis_compensated uses its own table (false: the map is nearly
     /// constant, or constant, and the full table is used for both).
-    bool has_compensated_table() const { return m_mis.valid(); }
+    bool has_compensated_table() const { return m_tables.compensated.valid(); }
     int map_width() const { return m_grid.width(); }
     int map_height() const { return m_grid.height(); }
+    /// Texels of the map that had a NaN, infinite or negative channel (after scaling), set to 0.
+    int64_t rejected_texels() const { return m_rejected; }
     /// Bytes held by the texels and tables.
     size_t memory_bytes() const;
 
 private:
-    const PiecewiseConstant2D& table_for(LightTable table) const {
-        return table == LightTable::mis_compensated && m_mis.valid() ? m_mis : m_full;
+    const EnvTable& table_for(LightTable table) const {
+        return table == LightTable::mis_compensated && m_tables.compensated.valid()
+                   ? m_tables.compensated
+                   : m_tables.full;
     }
     Color3f texel_rgb(Vec2i t) const {
         const float* c = &m_rgb[3 * (static_cast<size_t>(t.y) * m_grid.width() + t.x)];
         return {c[0], c[1], c[2]};
     }
-    float texel_pdf(const PiecewiseConstant2D& table, Vec2i t) const {
-        return table.probability(t.x, t.y) / m_grid.texel_solid_angle(t.y);
-    }
+    // The fractions inside a texel of row y beyond which the direction built from them is
+    // certain to be found in that texel again: fraction.y in (y_lo, y_hi), fraction.x in
+    // (x, 1 - x). Empty (y_lo >= y_hi or x >= 0.5) where rounding may cross the texel.
+    struct SafeInterior {
+        float y_lo = 1.0f, y_hi = 0.0f, x = 1.0f;
+    };
+    static std::vector<SafeInterior> safe_interiors(int width, int height);
 
     Mat3f m_light_from_render;
     Mat3f m_render_from_light;
     LatLongGrid m_grid;
-    std::vector<float> m_rgb;
+    RgbImage::Texels m_rgb;
     Color3f m_constant{0.0f};
-    PiecewiseConstant2D m_full;
-    PiecewiseConstant2D m_mis;
+    EnvTables m_tables;
+    std::vector<SafeInterior> m_safe;  // per row
     float m_fluence = 0.0f;
+    int64_t m_rejected = 0;
     bool m_camera_visible = true;
 };
 

@@ -36,19 +36,22 @@ bool read_rgb_image(const std::string& path, RgbImage& out, std::string& error) 
         error = fmt::format("environment map \"{}\" has no pixels", path);
         return false;
     }
-    std::vector<float> pixels(static_cast<size_t>(spec.width) * spec.height * channels);
-    if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, pixels.data())) {
+    const size_t n = static_cast<size_t>(spec.width) * spec.height;
+    // Three channels read straight into the texels; others through a copy.
+    std::vector<float> pixels(channels == 3 ? 0 : n * channels);
+    out.rgb.resize(n * 3);
+    float* dst = channels == 3 ? out.rgb.data() : pixels.data();
+    if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, dst)) {
         error = fmt::format("cannot read environment map \"{}\": {}", path, in->geterror());
         return false;
     }
     in->close();
     out.width = spec.width;
     out.height = spec.height;
-    const size_t n = static_cast<size_t>(spec.width) * spec.height;
-    out.rgb.resize(n * 3);
-    for (size_t i = 0; i < n; ++i)
-        for (int c = 0; c < 3; ++c)
-            out.rgb[3 * i + c] = pixels[i * channels + std::min(c, channels - 1)];
+    if (channels != 3)
+        for (size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c)
+                out.rgb[3 * i + c] = pixels[i * channels + std::min(c, channels - 1)];
     return true;
 }
 

@@ -11,6 +11,7 @@
 // Thread-safety: LatLongGrid is immutable after construction.
 #pragma once
 
+#include "lights/large_array.h"
 #include "reyes/util/math.h"
 
 #include <span>
@@ -70,10 +71,12 @@ private:
     std::vector<float> m_solid_angle;  // per row
 };
 
-/// A linear RGB image, row-major, top row first, three floats per texel.
+/// A linear RGB image, row-major, top row first, three floats per texel. The texels live in
+/// huge pages (lights/large_array.h): the sampler reads them at random.
 struct RgbImage {
+    using Texels = std::vector<float, LargeAllocator<float>>;
     int width = 0, height = 0;
-    std::vector<float> rgb;
+    Texels rgb;
 };
 
 /// Reads the first three channels (a single channel is replicated) of an image as float.

@@ -8,8 +8,6 @@
 #include "reyes/util/transform.h"
 
 #include <fmt/format.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_reduce.h>
 
 #include <cmath>
 
@@ -100,40 +98,22 @@ BuiltLight<EnvironmentLight> make_environment_light(const EnvironmentLightDesc& 
                                        source, image.rgb.size(), image.width, image.height);
             return result;
         }
-        // Reject bad values and apply the emission scale, rows in parallel.
-        const size_t row_values = static_cast<size_t>(image.width) * 3;
-        const int64_t bad = tbb::parallel_reduce(
-            tbb::blocked_range<int>(0, image.height, std::max(1, 16384 / image.width)),
-            int64_t{0},
-            [&](const tbb::blocked_range<int>& rows, int64_t acc) {
-                for (int y = rows.begin(); y != rows.end(); ++y) {
-                    // Scale first, so that a value the scale overflows is rejected too.
-                    float* row = &image.rgb[row_values * y];
-                    for (size_t i = 0; i < row_values; i += 3) {
-                        row[i] *= scale.x;
-                        row[i + 1] *= scale.y;
-                        row[i + 2] *= scale.z;
-                    }
-                    acc += sanitize_texels(std::span<float>(row, row_values));
-                }
-                return acc;
-            },
-            std::plus<int64_t>());
-        if (bad > 0) {
-            s_rejected_texels.add(bad);
-            const std::string message = fmt::format(
-                "environment map \"{}\": {} texel(s) with NaN, infinite or negative values set "
-                "to 0",
-                source, bad);
-            if (diagnostics)
-                diagnostics->warning(loc, "Light", message);
-            else
-                log::warning("{}", message);
-        }
     }
     result.light = std::make_unique<EnvironmentLight>(glm::transpose(render_from_light),
                                                       std::move(image), scale,
                                                       desc.camera_visible);
+    // The light applied the emission scale and rejected bad values (scaled first, so that a
+    // value the scale overflows is rejected too) in its one pass over the map.
+    if (const int64_t bad = result.light->rejected_texels(); bad > 0) {
+        s_rejected_texels.add(bad);
+        const std::string message = fmt::format(
+            "environment map \"{}\": {} texel(s) with NaN, infinite or negative values set to 0",
+            source, bad);
+        if (diagnostics)
+            diagnostics->warning(loc, "Light", message);
+        else
+            log::warning("{}", message);
+    }
     s_environment_lights.add();
     return result;
 }

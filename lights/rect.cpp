@@ -94,11 +94,12 @@ bool RectLight::sample(const LightPoint& lp, Vec2f u, LightTable, LightSample& o
     if (s.mode == RectMode::spherical) {
         // Urena et al. 2013, Algorithm 1: u.x picks the sub-solid-angle S * u.x, which fixes
         // the x coordinate; u.y is linear in the sine of the elevation along that column.
+        // With cu = sign(fu) / sqrt(fu^2 + b0^2), xu = -cu z0 / sqrt(1 - cu^2) simplifies to
+        // sign(fu) |z0| / sqrt(fu^2 + b0^2 - 1) (z0 < 0): one square root and division fewer.
         const double au = u.x * s.S + s.k;
         const double fu = (std::cos(au) * s.b0 - s.b1) / std::sin(au);
-        double cu = std::copysign(1.0, fu) / std::sqrt(fu * fu + s.b0 * s.b0);
-        cu = std::clamp(cu, -1.0, 1.0);
-        double xu = -(cu * s.z0) / std::sqrt(std::max(1.0 - cu * cu, 1e-300));
+        double xu = std::copysign(s.z0, fu) /
+                    std::sqrt(std::max(fu * fu + s.b0 * s.b0 - 1.0, 1e-300));
         xu = std::clamp(xu, s.x0, s.x1);
         const double dd = std::sqrt(xu * xu + s.z0 * s.z0);
         const double h0 = s.y0 / std::sqrt(dd * dd + s.y0 * s.y0);

@@ -31,6 +31,7 @@ public:
     const Vec3f& centre() const { return m_centre; }
     float radius() const { return m_radius; }
     const Color3f& radiance() const { return m_L; }
+    bool two_sided() const { return m_two_sided; }
 
 private:
     Vec3f m_centre;

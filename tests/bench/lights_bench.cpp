@@ -21,7 +21,7 @@ namespace {
 
 // A sky gradient with noise and a small sun (the measured case of research/sampling_perf.md 1.7).
 RgbImage sky_with_sun(int w, int h) {
-    RgbImage img{w, h, std::vector<float>(size_t(w) * h * 3)};
+    RgbImage img{w, h, RgbImage::Texels(size_t(w) * h * 3)};
     Pcg32 rng(1);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {

@@ -48,7 +48,7 @@ std::unique_ptr<EnvironmentLight> from_file(const std::string& path, Diagnostics
 }
 
 RgbImage synthetic(int w, int h, const std::function<Color3f(int, int)>& f) {
-    RgbImage img{w, h, std::vector<float>(size_t(w) * h * 3)};
+    RgbImage img{w, h, RgbImage::Texels(size_t(w) * h * 3)};
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const Color3f c = f(x, y);
@@ -169,6 +169,35 @@ TEST(Environment, SampleAgreesWithPdfAndEvalExactly) {
             EXPECT_EQ(env->radiance(s.wi), s.Li);
             EXPECT_TRUE(std::isinf(s.distance));
         }
+    }
+}
+
+TEST(Environment, SampleSkipsTheLookUpOnlyWhereItCannotDiffer) {
+    // White noise: every texel differs from its neighbours, so a sample reported in the wrong
+    // texel shows in its pdf or radiance. 1e6 samples put ~1e3 within 1e-6 rad of an edge.
+    Pcg32 noise(21);
+    const RgbImage img = synthetic(1024, 512, [&](int, int) {
+        return Color3f(noise.next_float(), noise.next_float(), noise.next_float()) + 0.01f;
+    });
+    const Mat4f mirror = glm::scale(dome_transform(), Vec3f(1.0f, -1.0f, 1.0f));
+    for (const Mat4f& m : {dome_transform(), mirror}) {
+        const auto env = from_image(img, m);
+        Pcg32 rng(5);
+        int64_t mismatches = 0, refused = 0;
+        for (int i = 0; i < 500000; ++i)
+            for (LightTable t : {LightTable::full, LightTable::mis_compensated}) {
+                LightSample s;
+                // A compensated sample on the edge of a texel below the mean is refused (pdf 0
+                // there); the full table covers every texel and never refuses.
+                if (!env->sample({}, {rng.next_float(), rng.next_float()}, t, s)) {
+                    ASSERT_EQ(t, LightTable::mis_compensated);
+                    ++refused;
+                    continue;
+                }
+                mismatches += s.pdf != env->pdf({}, s.wi, t) || s.Li != env->radiance(s.wi);
+            }
+        EXPECT_EQ(mismatches, 0);
+        EXPECT_LT(refused, 100);
     }
 }
 

@@ -211,6 +211,7 @@ void SceneBuilder::add_quadric(const rib::Request& r) {
     if (!primvars(r, pvs, false)) return;
     auto a = [&](int i) { return r.args[i].number(); };
     const std::string& n = r.name;
+    add_area_light_geometry(r);  // first: it makes this geometry the emitter
     auto attrs = attributes(r);
     const Mat4f& m = state().ctm;
     std::unique_ptr<Primitive> p;
@@ -223,7 +224,6 @@ void SceneBuilder::add_quadric(const rib::Request& r) {
         p = make_hyperboloid(attrs, next_id(), m, Vec3f(a(0), a(1), a(2)), Vec3f(a(3), a(4), a(5)), a(6), pvs);
     else if (n == "Torus") p = make_torus(attrs, next_id(), m, a(0), a(1), a(2), a(3), a(4), pvs);
     if (!p) warning(r, fmt::format("{} is empty and is skipped", n));
-    add_area_light_geometry(r);
     add_primitive(std::move(p));
 }
 
@@ -252,11 +252,11 @@ void SceneBuilder::add_polygons(const rib::Request& r) {
         indices.resize(std::accumulate(nverts.begin(), nverts.end(), 0));
         std::iota(indices.begin(), indices.end(), 0);
     }
+    add_area_light_geometry(r);  // first: it makes this geometry the emitter
     std::vector<std::unique_ptr<Primitive>> out;
     std::string err;
     make_polygons(attributes(r), next_id(), nloops, nverts, indices, pvs, out, &err);
     if (!err.empty()) error(r, err);
-    add_area_light_geometry(r);
     for (auto& p : out) add_primitive(std::move(p));
 }
 
@@ -268,13 +268,13 @@ void SceneBuilder::add_patch(const rib::Request& r) {
     }
     PrimvarList pvs;
     if (!primvars(r, pvs, true)) return;
+    add_area_light_geometry(r);  // first: it makes this geometry the emitter
     std::string err;
     auto p = make_patch(attributes(r), next_id(), type == "bicubic", state().ubasis, state().vbasis, pvs, &err);
     if (!p) {
         error(r, err.empty() ? "the patch is empty" : err);
         return;
     }
-    add_area_light_geometry(r);
     add_primitive(std::move(p));
 }
 

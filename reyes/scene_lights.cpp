@@ -2,7 +2,9 @@
 // built with the lights/ factories (lights/light_factory.h), and the geometry that makes area
 // lights visible to the camera as emitters. Lights are switched on in the current attribute
 // state when declared; Illuminate switches them by handle.
+#include "lights/area_light.h"
 #include "lights/light_factory.h"
+#include "lights/sphere.h"
 #include "reyes/polygons.h"
 #include "reyes/quadrics.h"
 #include "reyes/scene_builder_state.h"
@@ -33,6 +35,24 @@ CommonLightParams read_common(const rib::ParamList& p) {
     if (auto v = p.get_int("shadows")) c.shadows = *v != 0;
     if (auto v = p.get_int("camera")) c.camera = *v != 0;
     return c;
+}
+
+/// The radiance an area light's own geometry shows the camera: the light's radiance seen from an
+/// emitting side, black from behind a one-sided planar light or from inside a one-sided sphere.
+/// Render space is camera space: a perspective eye is at the origin; orthographic rays run
+/// along +z.
+Color3f camera_emission(const Light& light, ProjectionKind projection) {
+    const bool perspective = projection == ProjectionKind::perspective;
+    if (const auto* planar = dynamic_cast<const PlanarLight*>(&light)) {
+        const PlanarEmitter& e = planar->emitter();
+        const bool front = perspective ? e.plane_distance(Vec3f(0.0f)) > 0.0f : e.normal().z < 0.0f;
+        return front || e.two_sided() ? planar->radiance() : Color3f(0.0f);
+    }
+    if (const auto* sphere = dynamic_cast<const SphereLight*>(&light)) {
+        const bool inside = perspective && glm::length(sphere->centre()) < sphere->radius();
+        return !inside || sphere->two_sided() ? sphere->radiance() : Color3f(0.0f);
+    }
+    return Color3f(0.0f);
 }
 
 std::string handle_key(const rib::Arg& a) {
@@ -104,12 +124,7 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
             auto emitter = std::make_shared<Material>();
             emitter->kind = SurfaceKind::emitter;
             emitter->name = shader;
-            float area = 1.0f;
-            const float scale2 = std::abs(glm::determinant(Mat3f(ctm)));
-            if (d.shape == LightKind::rect) area = glm::length(glm::cross(Vec3f(ctm[0]), Vec3f(ctm[1])));
-            else if (d.shape == LightKind::disk) area = k_pi * 0.25f * glm::length(glm::cross(Vec3f(ctm[0]), Vec3f(ctm[1])));
-            else area = k_pi * std::pow(scale2, 2.0f / 3.0f);
-            emitter->emission = c.color * c.intensity * std::exp2(c.exposure) / (c.normalize ? area : 1.0f);
+            emitter->emission = camera_emission(*light, m_scene.camera_desc.projection);
             auto a = std::make_shared<Attributes>(*attrs);
             a->material = emitter;
             a->casts_shadows = false;
@@ -200,7 +215,7 @@ void SceneBuilder::add_area_light_geometry(const rib::Request& r) {
     auto emitter = std::make_shared<Material>();
     emitter->kind = SurfaceKind::emitter;
     emitter->name = "arealight";
-    emitter->emission = c.color * c.intensity * std::exp2(c.exposure);
+    emitter->emission = camera_emission(*m_scene.declared_lights.back(), m_scene.camera_desc.projection);
     state().material = emitter;
     state().casts_shadows = false;
     state().area_light.reset();  // one emitter per AreaLightSource

@@ -152,7 +152,10 @@ int run_render(const RenderArgs& a) {
     auto seconds = [](auto d) { return std::chrono::duration<double>(d).count(); };
     const auto snap = stats::snapshot();
     nlohmann::json js;
-    for (const auto& [name, v] : snap) js[name] = v.value;
+    for (const auto& [name, v] : snap) {
+        if (v.kind == stats::Kind::maximum) js[name] = v.real;
+        else js[name] = v.value;
+    }
     js["memory/peak resident"] = stats::peak_memory_bytes();
     js["time/load"] = seconds(t1 - t0);
     js["time/render"] = seconds(t2 - t1);

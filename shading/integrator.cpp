@@ -7,6 +7,10 @@
 #include "shading/lambert.h"
 #include "shading/sampler.h"
 
+#include <algorithm>
+#include <atomic>
+#include <type_traits>
+
 namespace tress {
 
 namespace {
@@ -23,6 +27,8 @@ const stats::Counter s_black_bsdf("integrator/vertices skipped: black BSDF");
 const stats::Counter s_nonfinite("integrator/non-finite contributions (bugs)");
 const stats::Counter s_time("time/integrator", stats::Kind::time_ns);
 const stats::Counter s_time_rays("time/shadow rays", stats::Kind::time_ns);
+const stats::Maximum s_max_weight("integrator/max sample weight");
+const stats::Maximum s_max_contribution("integrator/max sample contribution");
 
 constexpr uint64_t k_technique_light = 0, k_technique_bsdf = 1, k_technique_uniform = 2;
 
@@ -45,32 +51,53 @@ Evaluated evaluate(const Lambert& l, const Vec3f& wi) {
     e.cos_term = l.cos_term(wi);
     return e;
 }
-Vec3f surface_normal(const SadeghiHair&) { return Vec3f(0.0f); }
 Vec3f surface_normal(const Lambert& l) { return l.normal(); }
-constexpr bool is_hair(const SadeghiHair*) { return true; }
-constexpr bool is_hair(const Lambert*) { return false; }
+
+Evaluated from_sample(const BsdfSample& bs) {
+    Evaluated e;
+    e.f = bs.f;
+    e.pdf = bs.pdf;
+    e.cos_term = bs.cos_term;
+    return e;
+}
 
 /// A contribution waiting for its shadow ray.
 struct Pending {
-    Color3f c;                                     // weighted, unoccluded contribution
-    std::array<Color3f, k_hair_lobe_count> lobes;  // its split by lobe (hair)
+    Color3f c;      // weighted, unoccluded contribution
     int light;
-    bool shadowed;                                 // a ray must be traced
+    bool shadowed;  // a ray must be traced
 };
 
-struct Scratch {
-    std::vector<Pending> pending;
-    std::vector<ShadowRay> rays;
-    std::vector<int> ray_of;  // pending index -> ray index or -1
-    std::vector<Color3f> transmittance;
+/// A vertex's slice of the batch's contributions and its sample counts.
+struct VertexRange {
+    uint32_t first = 0, end = 0;
+    uint32_t light_samples = 0, bsdf_samples = 0, rays = 0;
+    bool black = false;
 };
-
-Scratch& scratch() {
-    thread_local Scratch s;
-    return s;
-}
 
 }  // namespace
+
+/// Everything one shade() call accumulates before tracing; reused per thread.
+struct Integrator::Work {
+    std::vector<Pending> pending;
+    std::vector<std::array<Color3f, k_hair_lobe_count>> lobes;  // by pending index (lobe AOVs)
+    std::vector<ShadowRay> rays;                                 // in pending order
+    std::vector<Color3f> transmittance;                          // by ray
+    std::vector<VertexRange> vertices;
+    bool want_lobes = false;
+    int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0;
+    double max_weight = 0.0, max_contribution = 0.0;
+
+    void reset(int count, bool lobes_wanted) {
+        pending.clear();
+        lobes.clear();
+        rays.clear();
+        vertices.assign(size_t(count), VertexRange{});
+        want_lobes = lobes_wanted;
+        zero = miss = unreachable = nonfinite = black = 0;
+        max_weight = max_contribution = 0.0;
+    }
+};
 
 std::optional<Strategy> parse_strategy(const std::string& name) {
     if (name == "mis") return Strategy::mis;
@@ -90,70 +117,91 @@ const char* to_string(Strategy s) {
     return "?";
 }
 
-Integrator::Integrator(const LightList& lights, const OcclusionScene* occlusion, IntegratorSettings settings)
-    : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {}
+namespace {
+std::atomic<int> s_batching_override{-1};
+}  // namespace
+
+void Integrator::override_batching(std::optional<RayBatching> batching) {
+    s_batching_override.store(batching ? static_cast<int>(*batching) : -1);
+}
+
+Integrator::Integrator(const LightList& lights, const OcclusionScene* occlusion,
+                       IntegratorSettings settings)
+    : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {
+    const int forced = s_batching_override.load();
+    if (forced >= 0) m_settings.batching = static_cast<RayBatching>(forced);
+}
 
 template <typename Bsdf>
-void Integrator::shade_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, const AovLayout& layout,
-                              Color3f& Ci, float* aov) const {
+void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, Work& w) const {
     const Strategy strategy = m_settings.strategy;
     const int nL = m_settings.samples_override > 0 ? m_settings.samples_override : b.light_samples;
     const int nB = m_settings.samples_override > 0 ? m_settings.samples_override : b.bsdf_samples;
     const Vec3f p = b.P[v];
-    const float hair_width = is_hair(&bsdf) ? b.width[v] : 0.0f;
-    const Vec3f normal = surface_normal(bsdf);
-    const LightTable table = strategy == Strategy::mis ? LightTable::mis_compensated : LightTable::full;
-    Scratch& sc = scratch();
-    sc.pending.clear();
-    int64_t light_samples = 0, bsdf_samples = 0, zero = 0, miss = 0, unreachable = 0;
+    const LightTable table =
+        strategy == Strategy::mis ? LightTable::mis_compensated : LightTable::full;
+    VertexRange& range = w.vertices[v];
+    const size_t first_ray = w.rays.size();
+    auto shadow_ray = [&](const Vec3f& wi, float distance) {
+        if constexpr (std::is_same_v<Bsdf, SadeghiHair>)
+            return make_shadow_ray(p, wi, distance, b.width[v], Vec3f(0.0f), b.skip_key);
+        else
+            return make_surface_shadow_ray(p, wi, distance, surface_normal(bsdf));
+    };
 
     for (const int j : b.lights) {
         const Light& light = m_lights.light(j);
         LightPoint lp;
         if (!light.prepare(p, lp)) {
-            ++unreachable;
+            ++w.unreachable;
             continue;
         }
         const bool shadowed = light.casts_shadows() && m_occlusion != nullptr;
-        auto add = [&](const Evaluated& e, const Color3f& L, float weight_over_pdf) {
-            Pending pd;
-            const float s = e.cos_term * weight_over_pdf;
-            pd.c = e.f * L * s;
-            for (int k = 0; k < k_hair_lobe_count; ++k) pd.lobes[k] = e.lobes[k] * L * s;
-            pd.light = j;
-            pd.shadowed = shadowed;
-            if (!is_finite(pd.c)) {
-                s_nonfinite.add();
+        // Keeps one sample: mis_weight / pdf is its estimator weight, n its technique's count.
+        auto add = [&](const Evaluated& e, const Color3f& L, float mis_weight, float pdf, int n,
+                       const Vec3f& wi, float distance) {
+            const float s = e.cos_term * (mis_weight / (pdf * float(n)));
+            const Color3f c = e.f * L * s;
+            if (!is_finite(c)) {
+                ++w.nonfinite;
                 return;
             }
-            sc.pending.push_back(pd);
+            w.max_weight = std::max(w.max_weight, double(luminance(e.f)) * e.cos_term *
+                                                      mis_weight / pdf);
+            w.max_contribution = std::max(w.max_contribution, double(luminance(c)));
+            w.pending.push_back({c, j, shadowed});
+            if (w.want_lobes) {
+                std::array<Color3f, k_hair_lobe_count>& lobes = w.lobes.emplace_back();
+                for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] = e.lobes[k] * L * s;
+            }
+            if (shadowed) w.rays.push_back(shadow_ray(wi, distance));
         };
         // Light samples.
         if (strategy == Strategy::mis || strategy == Strategy::light) {
             const int n = strategy == Strategy::mis ? nL : nL + nB;
-            const uint64_t seed = sample_stream(m_settings.seed, b.id[v], uint64_t(j), k_technique_light);
+            const uint64_t seed =
+                sample_stream(m_settings.seed, b.id[v], uint64_t(j), k_technique_light);
+            range.light_samples += uint32_t(n);
             for (int i = 0; i < n; ++i) {
-                ++light_samples;
                 LightSample ls;
                 if (!light.sample(lp, sobol_2d(uint32_t(i), seed), table, ls) || !(ls.pdf > 0.0f) ||
                     is_black(ls.Li)) {
-                    ++zero;
+                    ++w.zero;
                     continue;
                 }
                 const Evaluated e = evaluate(bsdf, ls.wi);
                 if (is_black(e.f) || !(e.cos_term > 0.0f)) {
-                    ++zero;
+                    ++w.zero;
                     continue;
                 }
-                const float w = strategy == Strategy::mis ? power_heuristic(float(nL), ls.pdf, float(nB), e.pdf) : 1.0f;
-                if (w == 0.0f) {
-                    ++zero;
+                const float mw = strategy == Strategy::mis
+                                     ? power_heuristic(float(nL), ls.pdf, float(nB), e.pdf)
+                                     : 1.0f;
+                if (mw == 0.0f) {
+                    ++w.zero;
                     continue;
                 }
-                const size_t before = sc.pending.size();
-                add(e, ls.Li, w / (ls.pdf * float(n)));
-                if (sc.pending.size() > before && shadowed)
-                    sc.rays.push_back(make_shadow_ray(p, ls.wi, ls.distance, hair_width, normal, b.skip_key));
+                add(e, ls.Li, mw, ls.pdf, n, ls.wi, ls.distance);
             }
         }
         // BSDF (or uniform) samples; the light is found along the sampled direction.
@@ -162,119 +210,153 @@ void Integrator::shade_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, co
             const bool uniform = strategy == Strategy::uniform;
             const uint64_t seed = sample_stream(m_settings.seed, b.id[v], uint64_t(j),
                                                 uniform ? k_technique_uniform : k_technique_bsdf);
+            range.bsdf_samples += uint32_t(n);
             for (int i = 0; i < n; ++i) {
-                ++bsdf_samples;
                 const Vec2f u = sobol_2d(uint32_t(i), seed);
-                Vec3f wi;
-                float pdf;
+                BsdfSample bs;
                 if (uniform) {
-                    wi = sample_uniform_sphere(u);
-                    pdf = pdf_uniform_sphere();
+                    bs.wi = sample_uniform_sphere(u);
+                    bs.pdf = pdf_uniform_sphere();
                 } else {
-                    const BsdfSample bs = bsdf.sample(u);
-                    if (!(bs.pdf > 0.0f)) {
-                        ++zero;
+                    bs = bsdf.sample(u);
+                    // A sample carries f, cos_term and the full pdf (shading/bsdf.h).
+                    if (!(bs.pdf > 0.0f) || is_black(bs.f) || !(bs.cos_term > 0.0f)) {
+                        ++w.zero;
                         continue;
                     }
-                    wi = bs.wi;
-                    pdf = bs.pdf;
                 }
-                const Evaluated e = evaluate(bsdf, wi);
-                if (is_black(e.f) || !(e.cos_term > 0.0f)) {
-                    ++zero;
-                    continue;
-                }
+                // The light first: most BSDF directions miss an area light.
                 LightHit hit;
-                if (!light.eval(lp, wi, table, hit) || is_black(hit.Le)) {
-                    ++miss;
+                if (!light.eval(lp, bs.wi, table, hit) || is_black(hit.Le)) {
+                    ++w.miss;
                     continue;
                 }
-                const float w = strategy == Strategy::mis ? power_heuristic(float(nB), pdf, float(nL), hit.pdf) : 1.0f;
-                if (w == 0.0f) {
-                    ++zero;
+                // The sample's own f is the eval's (bsdf.h); eval again only for the lobe split.
+                const Evaluated e =
+                    uniform || w.want_lobes ? evaluate(bsdf, bs.wi) : from_sample(bs);
+                if (is_black(e.f) || !(e.cos_term > 0.0f)) {
+                    ++w.zero;
                     continue;
                 }
-                const size_t before = sc.pending.size();
-                add(e, hit.Le, w / (pdf * float(n)));
-                if (sc.pending.size() > before && shadowed)
-                    sc.rays.push_back(make_shadow_ray(p, wi, hit.distance, hair_width, normal, b.skip_key));
+                const float mw = strategy == Strategy::mis
+                                     ? power_heuristic(float(nB), bs.pdf, float(nL), hit.pdf)
+                                     : 1.0f;
+                if (mw == 0.0f) {
+                    ++w.zero;
+                    continue;
+                }
+                add(e, hit.Le, mw, bs.pdf, n, bs.wi, hit.distance);
             }
         }
     }
-    s_light_samples.add(light_samples);
-    s_bsdf_samples.add(bsdf_samples);
-    s_skip_zero.add(zero);
-    s_skip_miss.add(miss);
-    s_skip_unreachable.add(unreachable);
-
-    // Trace this vertex's shadow rays together, then accumulate.
-    sc.transmittance.resize(sc.rays.size());
-    if (!sc.rays.empty()) {
-        const stats::ScopedTimer timer(s_time_rays);
-        m_occlusion->transmittance(sc.rays.data(), static_cast<int>(sc.rays.size()), sc.transmittance.data());
-        s_rays.add(static_cast<int64_t>(sc.rays.size()));
-    }
-    Color3f total(0.0f), unshadowed(0.0f);
-    std::array<Color3f, k_hair_lobe_count> lobes{};
-    size_t ray = 0;
-    int64_t unneeded = 0;
-    for (const Pending& pd : sc.pending) {
-        Color3f T(1.0f);
-        if (pd.shadowed) T = sc.transmittance[ray++];
-        else ++unneeded;
-        total += pd.c * T;
-        unshadowed += pd.c;
-        for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] += pd.lobes[k] * T;
-        if (!layout.per_light.empty() && layout.per_light[pd.light] >= 0) {
-            float* dst = aov + layout.per_light[pd.light];
-            const Color3f c = pd.c * T;
-            dst[0] += c.x, dst[1] += c.y, dst[2] += c.z;
-        }
-    }
-    TRESS_CHECK_EQ(ray, sc.rays.size());
-    sc.rays.clear();
-    s_rays_unneeded.add(unneeded);
-    Ci = total;
-    auto put = [&](int offset, const Color3f& c) {
-        if (offset >= 0) aov[offset] = c.x, aov[offset + 1] = c.y, aov[offset + 2] = c.z;
-    };
-    if (is_hair(&bsdf)) {
-        for (int k = 0; k < k_hair_lobe_count; ++k) put(layout.lobe[k], lobes[k]);
-    } else {
-        put(layout.diffuse, total);
-    }
-    put(layout.unshadowed, unshadowed);
-    put(layout.samples, Color3f(float(light_samples), float(bsdf_samples), float(sc.transmittance.size())));
+    range.rays = static_cast<uint32_t>(w.rays.size() - first_ray);
 }
 
-void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLayout& layout, Color3f* Ci,
-                       float* aov) const {
+void Integrator::trace(Work& w, size_t first) const {
+    const size_t n = w.rays.size() - first;
+    if (n == 0) return;
+    w.transmittance.resize(w.rays.size());
+    const stats::ScopedTimer timer(s_time_rays);
+    if (m_settings.batching == RayBatching::single)
+        m_occlusion->transmittance_single(w.rays.data() + first, static_cast<int>(n),
+                                          w.transmittance.data() + first);
+    else
+        m_occlusion->transmittance(w.rays.data() + first, static_cast<int>(n),
+                                   w.transmittance.data() + first);
+}
+
+void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLayout& layout,
+                       Color3f* Ci, float* aov) const {
     const stats::ScopedTimer timer(s_time);
+    thread_local Work w;
+    bool lobe_aovs = false;
+    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
+    w.reset(b.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+
+    // Sample every vertex; trace per vertex or, by default, the whole batch at once.
     for (int v = 0; v < b.count; ++v) {
-        float* vertex_aov = aov ? aov + size_t(v) * layout.stride : nullptr;
+        VertexRange& range = w.vertices[v];
+        range.first = static_cast<uint32_t>(w.pending.size());
+        const size_t first_ray = w.rays.size();
         const Color3f tint = b.tint ? b.tint[v] : Color3f(1.0f);
         if (m.kind == LitMaterial::Kind::hair) {
             HairParams params = b.hair ? b.hair[v] : m.hair;
             params.color_tt *= tint;
             params.color_trt *= tint;
             const SadeghiHair hair(params, b.T[v], b.wo[v]);
-            if (hair.is_black()) {
-                s_black_bsdf.add();
-                Ci[v] = Color3f(0.0f);
-                continue;
-            }
-            shade_vertex(hair, b, v, layout, Ci[v], vertex_aov);
+            range.black = hair.is_black();
+            if (!range.black) sample_vertex(hair, b, v, w);
         } else {
             const Lambert lambert(b.N[v], b.wo[v], m.albedo * tint);
-            if (lambert.is_black()) {
-                s_black_bsdf.add();
-                Ci[v] = Color3f(0.0f);
-                continue;
-            }
-            shade_vertex(lambert, b, v, layout, Ci[v], vertex_aov);
+            range.black = lambert.is_black();
+            if (!range.black) sample_vertex(lambert, b, v, w);
         }
+        w.black += range.black;
+        range.end = static_cast<uint32_t>(w.pending.size());
+        if (m_settings.batching != RayBatching::grid) trace(w, first_ray);
+    }
+    if (m_settings.batching == RayBatching::grid) trace(w, 0);
+
+    // Accumulate: rays are in pending order.
+    size_t ray = 0;
+    int64_t unneeded = 0;
+    for (int v = 0; v < b.count; ++v) {
+        const VertexRange& range = w.vertices[v];
+        Ci[v] = Color3f(0.0f);
+        if (range.black) continue;
+        float* out = aov ? aov + size_t(v) * layout.stride : nullptr;
+        Color3f total(0.0f), unshadowed(0.0f);
+        std::array<Color3f, k_hair_lobe_count> lobes{};
+        for (uint32_t i = range.first; i < range.end; ++i) {
+            const Pending& pd = w.pending[i];
+            Color3f T(1.0f);
+            if (pd.shadowed) T = w.transmittance[ray++];
+            else ++unneeded;
+            total += pd.c * T;
+            unshadowed += pd.c;
+            if (w.want_lobes)
+                for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] += w.lobes[i][k] * T;
+            if (out && !layout.per_light.empty() && layout.per_light[pd.light] >= 0) {
+                float* dst = out + layout.per_light[pd.light];
+                const Color3f c = pd.c * T;
+                dst[0] += c.x, dst[1] += c.y, dst[2] += c.z;
+            }
+        }
+        Ci[v] = total;
+        if (!out) continue;
+        auto put = [&](int offset, const Color3f& c) {
+            if (offset >= 0) out[offset] = c.x, out[offset + 1] = c.y, out[offset + 2] = c.z;
+        };
+        if (m.kind == LitMaterial::Kind::hair) {
+            if (w.want_lobes)
+                for (int k = 0; k < k_hair_lobe_count; ++k) put(layout.lobe[k], lobes[k]);
+        } else {
+            put(layout.diffuse, total);
+        }
+        put(layout.unshadowed, unshadowed);
+        put(layout.samples,
+            Color3f(float(range.light_samples), float(range.bsdf_samples), float(range.rays)));
+    }
+    TRESS_CHECK_EQ(ray, w.rays.size());
+
+    // Statistics once per batch.
+    int64_t light_samples = 0, bsdf_samples = 0;
+    for (const VertexRange& r : w.vertices) {
+        light_samples += r.light_samples;
+        bsdf_samples += r.bsdf_samples;
     }
     s_vertices.add(b.count);
+    s_light_samples.add(light_samples);
+    s_bsdf_samples.add(bsdf_samples);
+    if (!w.rays.empty()) s_rays.add(static_cast<int64_t>(w.rays.size()));
+    if (unneeded) s_rays_unneeded.add(unneeded);
+    if (w.zero) s_skip_zero.add(w.zero);
+    if (w.miss) s_skip_miss.add(w.miss);
+    if (w.unreachable) s_skip_unreachable.add(w.unreachable);
+    if (w.black) s_black_bsdf.add(w.black);
+    if (w.nonfinite) s_nonfinite.add(w.nonfinite);
+    if (w.max_weight > 0.0) s_max_weight.update(w.max_weight);
+    if (w.max_contribution > 0.0) s_max_contribution.update(w.max_contribution);
 }
 
 }  // namespace tress

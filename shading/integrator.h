@@ -9,6 +9,17 @@
 // (shadow rays at most) per light and vertex, so strategies compare at equal cost. Sample streams
 // are Owen-scrambled Sobol (shading/sampler.h) seeded by the vertex id, the light and the
 // technique. Shadow rays that would carry nothing are never cast. Lights do not occlude each other.
+// The shadow rays of a whole batch (one grid) are traced together, in vertex order, after every
+// vertex has been sampled (docs/occlusion.md has the measurements against one call per vertex
+// and one rtcOccluded1 per ray).
+//
+// Statistics: besides counts and times, two maxima over every sample the estimator keeps (before
+// shadowing, MIS weight included):
+//   integrator/max sample weight        max luminance( w f(wi) cos_term(wi) / pdf(wi) ),
+//   integrator/max sample contribution  max luminance( w f(wi) L(wi) cos_term(wi) / (pdf(wi) n) ),
+// where pdf is the density of the technique that drew wi (light or BSDF / uniform), w its power
+// heuristic weight (1 outside mis), L the light's radiance and n the technique's sample count.
+// For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
 // Thread-safety: an Integrator is immutable; shade() may run concurrently on different batches.
 #pragma once
 
@@ -25,6 +36,9 @@
 namespace tress {
 
 enum class Strategy { mis, light, bsdf, uniform };
+/// How shadow rays reach Embree: all of a batch in one stream call (default), one stream call per
+/// vertex, or one rtcOccluded1 per ray (the last two kept for the benchmark).
+enum class RayBatching { grid, vertex, single };
 std::optional<Strategy> parse_strategy(const std::string& name);
 const char* to_string(Strategy s);
 
@@ -32,6 +46,7 @@ struct IntegratorSettings {
     Strategy strategy = Strategy::mis;
     uint64_t seed = 0;
     int samples_override = 0;  ///< --light-samples: n_L = n_B = this when > 0
+    RayBatching batching = RayBatching::grid;
 };
 
 /// What one lit material is.
@@ -72,6 +87,10 @@ class Integrator {
 public:
     Integrator(const LightList& lights, const OcclusionScene* occlusion, IntegratorSettings settings);
 
+    /// Benchmarks only: every Integrator constructed from now on uses `batching` instead of its
+    /// settings' (nullopt: the settings again). A process-wide switch; not for renders in flight.
+    static void override_batching(std::optional<RayBatching> batching);
+
     Strategy strategy() const { return m_settings.strategy; }
     /// Writes Ci (outgoing radiance towards wo) for every vertex, and the AOVs of `layout` into
     /// aov[vertex * layout.stride + offset].
@@ -79,9 +98,12 @@ public:
                Color3f* Ci, float* aov) const;
 
 private:
+    struct Work;
+    /// Draws vertex v's samples into work (contributions, and their shadow rays).
     template <typename Bsdf>
-    void shade_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, const AovLayout& layout,
-                      Color3f& Ci, float* aov) const;
+    void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, Work& work) const;
+    /// Traces work's rays from index `first` on.
+    void trace(Work& work, size_t first) const;
 
     const LightList& m_lights;
     const OcclusionScene* m_occlusion;

@@ -14,7 +14,9 @@
 #include <pmmintrin.h>
 #include <xmmintrin.h>
 
+#include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstring>
 #include <mutex>
 
@@ -43,6 +45,9 @@ constexpr int k_max_seen = 32;
 constexpr float k_min_transmittance = 1e-6f;
 /// Rays per rtcOccluded1M stream (Embree recommends about 64).
 constexpr int k_stream_size = 64;
+
+/// The installed ShadowRayRecorder (benchmarks only), or null.
+std::atomic<ShadowRayRecorder*> g_recorder{nullptr};
 
 // FTZ and DAZ bits of MXCSR.
 constexpr unsigned k_ftz_daz = 0x8040u;
@@ -90,6 +95,7 @@ struct RayState {
     Color3f transmittance{1.0f};
     uint64_t skip_key = 0;
     bool has_skip = false;
+    float surface_cos = -1.0f;  // ShadowRay::surface_cos
     float origin_scale = 0.0f;  // k_rounding * max|origin|
     int seen_count = 0;
     std::array<Seen, k_max_seen> seen;
@@ -126,6 +132,13 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
         const float t = RTCRayN_tfar(ray, n, i);
         // Surfaces: the origin's own facet lies within the tessellation error of the origin.
         const float surface_tolerance = 2.0f * e.max_error + s.origin_scale;
+        // A ray leaving a surface ignores triangles within the tessellation error above its
+        // tangent plane (make_surface_shadow_ray).
+        if (g.kind == GeomKind::triangles && s.surface_cos >= 0.0f &&
+            t * s.surface_cos <= surface_tolerance + s.origin_scale) {
+            args->valid[i] = 0;
+            continue;
+        }
         if (s.has_skip) {
             if (g.is_curves()) {
                 if (occluder_key(e.id, e.first_segment + (prim - e.first_prim)) == s.skip_key) {
@@ -176,6 +189,7 @@ void init_state(const ShadowRay& r, RayState& s) {
     s.transmittance = Color3f(1.0f);
     s.skip_key = r.skip_key;
     s.has_skip = r.has_skip;
+    s.surface_cos = r.surface_cos;
     s.origin_scale = k_rounding * max_component(glm::abs(r.origin));
     s.seen_count = 0;
 }
@@ -209,6 +223,7 @@ struct OcclusionScene::Impl {
     std::vector<std::unique_ptr<GeomData>> geoms;
     std::vector<const GeomData*> by_geom_id;
     bool any_transparent = false;
+    bool any_triangles = false;  // the surface rule of make_surface_shadow_ray needs the filter
     std::mutex error_mutex;
     std::string first_error;
 
@@ -231,8 +246,22 @@ struct OcclusionScene::Impl {
         ctx.states = states;
     }
 
+    // Whether a ray needs the filter.
+    bool needs_filter(const ShadowRay& r) const {
+        return r.has_skip || (any_triangles && r.surface_cos >= 0.0f);
+    }
+
     // One rtcOccluded1 query of a valid ray.
     Color3f trace_one(const ShadowRay& ray) const;
+    // A batch as rtcOccluded1M streams; returns the number of invalid rays.
+    int64_t trace_stream(const ShadowRay* rays, int count, Color3f* results,
+                         RayCoherence coherence) const;
+};
+
+struct ShadowRayRecorder::State {
+    std::mutex mutex;
+    std::shared_ptr<const OcclusionScene::Impl> impl;
+    std::vector<ShadowRay> rays;
 };
 
 namespace {
@@ -259,6 +288,7 @@ bool attach(OcclusionScene::Impl& impl, RTCGeometry geom, std::unique_ptr<GeomDa
     if (impl.by_geom_id.size() <= data->geom_id) impl.by_geom_id.resize(data->geom_id + 1, nullptr);
     impl.by_geom_id[data->geom_id] = data.get();
     impl.any_transparent |= !data->opacity.empty();
+    impl.any_triangles |= data->kind == GeomKind::triangles;
     impl.geoms.push_back(std::move(data));
     return true;
 }
@@ -468,12 +498,20 @@ ShadowRay make_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance, float
     return r;
 }
 
+ShadowRay make_surface_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance,
+                                  const Vec3f& normal) {
+    ShadowRay r = make_shadow_ray(p, wi, distance, 0.0f, normal, std::nullopt);
+    if (glm::dot(normal, normal) > 0.0f)
+        r.surface_cos = std::abs(glm::dot(glm::normalize(normal), wi));
+    return r;
+}
+
 void enable_flush_to_zero() {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
 }
 
-OcclusionScene::OcclusionScene() : m_impl(std::make_unique<Impl>()) {}
+OcclusionScene::OcclusionScene() : m_impl(std::make_shared<Impl>()) {}
 OcclusionScene::~OcclusionScene() = default;
 
 std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, std::string* error) {
@@ -520,6 +558,11 @@ std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, st
     rtcGetSceneBounds(impl.scene, &b);
     result->m_bound_min = Vec3f(b.lower_x, b.lower_y, b.lower_z);
     result->m_bound_max = Vec3f(b.upper_x, b.upper_y, b.upper_z);
+    if (ShadowRayRecorder* recorder = g_recorder.load(std::memory_order_acquire)) {
+        std::lock_guard lock(recorder->m_state->mutex);
+        recorder->m_state->impl = result->m_impl;
+        recorder->m_state->rays.clear();
+    }
     return result;
 }
 
@@ -537,7 +580,7 @@ Color3f OcclusionScene::Impl::trace_one(const ShadowRay& ray) const {
     RayState state;
     init_state(ray, state);
     QueryContext ctx;
-    const bool filter = any_transparent || ray.has_skip;
+    const bool filter = any_transparent || needs_filter(ray);
     init_context(ctx, &state, RayCoherence::incoherent, filter);
     RTCRay r;
     to_rtc(ray, 0, r);
@@ -555,12 +598,22 @@ Color3f OcclusionScene::transmittance(const Vec3f& origin, const Vec3f& dir, flo
     return transmittance(r);
 }
 
+void OcclusionScene::record(const ShadowRay* rays, int count) const {
+    ShadowRayRecorder* recorder = g_recorder.load(std::memory_order_acquire);
+    if (!recorder || count <= 0) return;
+    ShadowRayRecorder::State& st = *recorder->m_state;
+    std::lock_guard lock(st.mutex);
+    if (st.impl.get() == m_impl.get()) st.rays.insert(st.rays.end(), rays, rays + count);
+}
+
 void OcclusionScene::transmittance(const ShadowRay* rays, int count, Color3f* results) const {
+    record(rays, count);
     transmittance_stream(rays, count, results, RayCoherence::incoherent);
 }
 
 void OcclusionScene::transmittance_single(const ShadowRay* rays, int count,
                                           Color3f* results) const {
+    record(rays, count);
     const FlushToZeroScope ftz;
     int64_t invalid = 0;
     for (int i = 0; i < count; ++i) {
@@ -578,15 +631,22 @@ void OcclusionScene::transmittance_single(const ShadowRay* rays, int count,
 void OcclusionScene::transmittance_stream(const ShadowRay* rays, int count, Color3f* results,
                                           RayCoherence coherence) const {
     const FlushToZeroScope ftz;
+    const int64_t invalid = m_impl->trace_stream(rays, count, results, coherence);
+    s_shadow_rays.add(count - invalid);
+    if (invalid) s_shadow_rays_invalid.add(invalid);
+}
+
+int64_t OcclusionScene::Impl::trace_stream(const ShadowRay* rays, int count, Color3f* results,
+                                           RayCoherence coherence) const {
     std::array<RayState, k_stream_size> states;
     std::array<RTCRay, k_stream_size> rtc;
     QueryContext ctx;
-    int64_t traced = 0, invalid = 0;
+    int64_t invalid = 0;
     for (int base = 0; base < count; base += k_stream_size) {
         const int m = std::min(k_stream_size, count - base);
-        bool filter = m_impl->any_transparent;
-        for (int k = 0; k < m; ++k) filter |= rays[base + k].has_skip;
-        m_impl->init_context(ctx, states.data(), coherence, filter);
+        bool filter = any_transparent;
+        for (int k = 0; k < m; ++k) filter |= needs_filter(rays[base + k]);
+        init_context(ctx, states.data(), coherence, filter);
         for (int k = 0; k < m; ++k) {
             const ShadowRay& ray = rays[base + k];
             init_state(ray, states[k]);
@@ -601,13 +661,10 @@ void OcclusionScene::transmittance_stream(const ShadowRay* rays, int count, Colo
                 ++invalid;
             }
         }
-        rtcOccluded1M(m_impl->scene, &ctx.base, rtc.data(), static_cast<unsigned>(m),
-                      sizeof(RTCRay));
+        rtcOccluded1M(scene, &ctx.base, rtc.data(), static_cast<unsigned>(m), sizeof(RTCRay));
         for (int k = 0; k < m; ++k) results[base + k] = result(filter, rtc[k].tfar, states[k]);
-        traced += m;
     }
-    s_shadow_rays.add(traced - invalid);
-    if (invalid) s_shadow_rays_invalid.add(invalid);
+    return invalid;
 }
 
 void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Color3f* results,
@@ -621,7 +678,7 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
     for (int base = 0; base < count; base += 8) {
         const int m = std::min(8, count - base);
         bool filter = m_impl->any_transparent;
-        for (int k = 0; k < m; ++k) filter |= rays[base + k].has_skip;
+        for (int k = 0; k < m; ++k) filter |= m_impl->needs_filter(rays[base + k]);
         m_impl->init_context(ctx, states.data(), coherence, filter);
         for (int k = 0; k < 8; ++k) {
             const bool active = k < m && valid_ray(rays[base + k]);
@@ -650,6 +707,84 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
     }
     s_shadow_rays.add(traced);
     if (count - traced > 0) s_shadow_rays_invalid.add(count - traced);
+}
+
+ShadowRayRecorder::ShadowRayRecorder() : m_state(std::make_unique<State>()) {}
+
+ShadowRayRecorder::~ShadowRayRecorder() {
+    ShadowRayRecorder* self = this;
+    g_recorder.compare_exchange_strong(self, nullptr);
+}
+
+void ShadowRayRecorder::install(ShadowRayRecorder* recorder) {
+    g_recorder.store(recorder, std::memory_order_release);
+}
+
+const std::vector<ShadowRay>& ShadowRayRecorder::rays() const { return m_state->rays; }
+
+void ShadowRayRecorder::clear() {
+    std::lock_guard lock(m_state->mutex);
+    m_state->rays.clear();
+    m_state->rays.shrink_to_fit();
+    m_state->impl.reset();
+}
+
+bool ShadowRayRecorder::has_scene() const { return m_state->impl != nullptr; }
+
+int64_t ShadowRayRecorder::trace_embree_single() const {
+    if (!m_state->impl) return 0;
+    const FlushToZeroScope ftz;
+    const RTCScene scene = m_state->impl->scene;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    int64_t occluded = 0;
+    for (const ShadowRay& ray : m_state->rays) {
+        if (!valid_ray(ray)) continue;
+        RTCRay r;
+        to_rtc(ray, 0, r);
+        rtcOccluded1(scene, &ctx, &r);
+        occluded += r.tfar == -k_infinity;
+    }
+    return occluded;
+}
+
+int64_t ShadowRayRecorder::trace_embree_stream() const {
+    if (!m_state->impl) return 0;
+    const FlushToZeroScope ftz;
+    const RTCScene scene = m_state->impl->scene;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    std::array<RTCRay, k_stream_size> rtc;
+    int64_t occluded = 0;
+    size_t k = 0;
+    auto flush = [&] {
+        rtcOccluded1M(scene, &ctx, rtc.data(), static_cast<unsigned>(k), sizeof(RTCRay));
+        for (size_t j = 0; j < k; ++j) occluded += rtc[j].tfar == -k_infinity;
+        k = 0;
+    };
+    for (const ShadowRay& ray : m_state->rays) {
+        if (!valid_ray(ray)) continue;
+        to_rtc(ray, static_cast<unsigned>(k), rtc[k]);
+        if (++k == rtc.size()) flush();
+    }
+    if (k > 0) flush();
+    return occluded;
+}
+
+void ShadowRayRecorder::trace_scene(Color3f* results) const {
+    const std::vector<ShadowRay>& rays = m_state->rays;
+    if (!m_state->impl) {
+        std::fill(results, results + rays.size(), Color3f(1.0f));
+        return;
+    }
+    const FlushToZeroScope ftz;
+    constexpr int k_batch = 1 << 16;
+    for (size_t base = 0; base < rays.size(); base += k_batch) {
+        const int m = static_cast<int>(std::min<size_t>(k_batch, rays.size() - base));
+        m_state->impl->trace_stream(rays.data() + base, m, results + base,
+                                    RayCoherence::incoherent);
+    }
 }
 
 }  // namespace tress

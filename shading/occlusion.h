@@ -80,6 +80,10 @@ struct ShadowRay {
     float tfar = k_infinity;
     uint64_t skip_key = 0;
     bool has_skip = false;
+    /// Rays leaving a surface (make_surface_shadow_ray): dir . n >= 0 for the normal n of the side
+    /// the ray leaves from; hits on triangles less than 2 max_error + 2e above the origin's
+    /// tangent plane (height t * surface_cos) are ignored. Negative: no such rule.
+    float surface_cos = -1.0f;
 };
 
 /// A shadow ray from shading point `p` (render space) toward unit direction `wi`, reaching a
@@ -93,6 +97,18 @@ struct ShadowRay {
 ShadowRay make_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance, float hair_width,
                           const Vec3f& surface_normal, std::optional<uint64_t> skip_key);
 
+/// A shadow ray from a point `p` of a tessellated surface (render space) with unit normal
+/// `normal` (either side): make_shadow_ray(p, wi, distance, 0, normal, nothing) plus the
+/// tangent-plane rule of ShadowRay::surface_cos. The triangles of a curved surface lie within
+/// Mesh::max_error of it, above the true surface where it is concave, so a ray leaving p meets its
+/// own chords at heights up to about max_error above p's tangent plane; real occluders, including
+/// the far side of the same concave surface, lie higher. Hits ignored by the rule carry a cosine
+/// factor below (2 max_error + 2e) / t, so the light they wrongly let through vanishes with the
+/// tessellation error. Needs no key, so it also holds across the faces of a subdivision or
+/// polygon mesh. Curves and spheres are unaffected.
+ShadowRay make_surface_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance,
+                                  const Vec3f& normal);
+
 /// Sets flush-to-zero and denormals-are-zero for the calling thread (Embree's performance
 /// recommendation; denormal maths also slows shading). Call once at the start of every render
 /// thread's task (e.g. each bucket task); the queries below set it for themselves regardless.
@@ -100,6 +116,8 @@ void enable_flush_to_zero();
 
 /// Whether a batch comes from one grid toward one light sample (coherent) or not.
 enum class RayCoherence { incoherent, coherent };
+
+class ShadowRayRecorder;
 
 /// The Embree scene of an OccluderSet. Thread-safety: immutable after build(); every query may
 /// run concurrently from any thread.
@@ -141,8 +159,49 @@ class OcclusionScene {
 
   private:
     OcclusionScene();
-    std::unique_ptr<Impl> m_impl;
+    // Appends a batch to the installed recorder when it recorded this scene's build.
+    void record(const ShadowRay* rays, int count) const;
+    // Shared with a ShadowRayRecorder, which keeps the Embree scene for replaying.
+    std::shared_ptr<Impl> m_impl;
     Vec3f m_bound_min{k_infinity}, m_bound_max{-k_infinity};
+};
+
+/// Benchmarks only: keeps a copy of every ray traced through the batch queries
+/// (transmittance(rays, ...), transmittance_single) of the scene built last while it is
+/// installed, and that scene's Embree handles (alive after the OcclusionScene is gone), so a
+/// benchmark can replay exactly the rays a render cast through plain Embree calls. Installing
+/// is a process-wide switch; recording takes a mutex per batch, so time renders with the
+/// recorder uninstalled. Thread-safety: install, clear and the replays from one thread, with no
+/// render running.
+class ShadowRayRecorder {
+  public:
+    ShadowRayRecorder();
+    ~ShadowRayRecorder();  ///< uninstalls itself when installed
+    ShadowRayRecorder(const ShadowRayRecorder&) = delete;
+    ShadowRayRecorder& operator=(const ShadowRayRecorder&) = delete;
+
+    /// Records from now on into `recorder` (nullptr: stop recording).
+    static void install(ShadowRayRecorder* recorder);
+    /// The recorded rays in the order traced (by one thread: the render's order).
+    const std::vector<ShadowRay>& rays() const;
+    /// Forgets the rays and the scene.
+    void clear();
+    /// True when a scene was built while installed.
+    bool has_scene() const;
+    /// Replays the valid recorded rays, one plain rtcOccluded1 call each (a default context: no
+    /// filter, so no skip keys or transparency; any hit occludes). Returns how many are occluded.
+    int64_t trace_embree_single() const;
+    /// The same as rtcOccluded1M streams of 64 rays with the incoherent flag.
+    int64_t trace_embree_stream() const;
+    /// The recorded rays through OcclusionScene's own batch query (filter, skip keys and all);
+    /// results has rays().size() entries.
+    void trace_scene(Color3f* results) const;
+
+    struct State;
+
+  private:
+    friend class OcclusionScene;
+    std::unique_ptr<State> m_state;
 };
 
 }  // namespace tress

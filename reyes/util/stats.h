@@ -1,8 +1,10 @@
 // Render statistics: named counters and timers that any stage can declare at namespace scope,
 //   static stats::Counter s_grids("reyes/grids");
 // and bump from any thread without contention (each thread owns a block of slots; a report sums
-// the blocks after the work is done). Also peak memory. Thread-safe for add(); snapshot() and
-// reset() must not race with adds.
+// the blocks after the work is done). A Maximum keeps the largest value a thread saw in its own
+// slot, and a report takes the largest over the threads (the merge is a max, so the result does
+// not depend on how work was spread over threads). Also peak memory. Thread-safe for add() and
+// update(); snapshot() and reset() must not race with them.
 #pragma once
 
 #include <chrono>
@@ -12,7 +14,7 @@
 
 namespace tress::stats {
 
-enum class Kind { count, time_ns, bytes };
+enum class Kind { count, time_ns, bytes, maximum };
 
 /// A named, per-thread accumulated integer. Declare with static storage duration.
 class Counter {
@@ -43,12 +45,26 @@ private:
     std::chrono::steady_clock::time_point m_start;
 };
 
-struct Value {
-    Kind kind;
-    int64_t value;
+/// A named, per-thread running maximum of non-negative reals, merged over threads by max. Declare
+/// with static storage duration. Reads 0 until a value above 0 is seen.
+class Maximum {
+public:
+    explicit Maximum(const char* name);
+    /// Raises this thread's maximum to x if x is larger (NaN is ignored).
+    void update(double x) const;
+    int id() const { return m_id; }
+
+private:
+    int m_id;
 };
 
-/// Sums of every counter over all threads, by name (sorted).
+struct Value {
+    Kind kind;
+    int64_t value;      ///< the sum; for Kind::maximum the maximum rounded to the nearest integer
+    double real = 0.0;  ///< Kind::maximum: the maximum itself (exact)
+};
+
+/// Sums of every counter (maxima of every Maximum) over all threads, by name (sorted).
 std::map<std::string, Value> snapshot();
 /// Sets every counter of every thread to zero.
 void reset();

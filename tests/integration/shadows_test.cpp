@@ -4,7 +4,9 @@
 // so the whole square is then hidden; it is fully lit when the light's bounding cone and the
 // sphere's cone are disjoint). Umbra pixels must be exactly 0, fully lit pixels bitwise-equal to
 // the render without the occluder's shadow, and switching shadows off (on the occluder or on the
-// light) must give that render exactly. Hair in front of a matte head darkens it.
+// light) must give that render exactly. Hair in front of a matte head darkens it. Concave
+// tessellated surfaces (a bowl, a subdivision dish) shadow themselves where the analytic surface
+// does and nowhere else.
 #include <algorithm>
 #include <cstring>
 
@@ -138,6 +140,138 @@ TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {
     EXPECT_GT(sum_without, 0.0);
     EXPECT_LT(sum_with, 0.98 * sum_without);
     EXPECT_GT(darker, 10);
+}
+
+// A bowl: the far half (z >= 0) of a unit sphere centred at (0, 0, k_bowl_z), seen from inside
+// by the orthographic camera, lit by a small distant square light off the axis. Its triangles lie
+// inside the sphere, in front of the shaded points, by up to the tessellation error.
+constexpr float k_bowl_z = 5.0f, k_bowl_light_distance = 20.0f, k_bowl_light_half = 0.3f;
+constexpr float k_bowl_tilt = 0.7f;  // radians from the axis, toward +x
+
+Vec3f bowl_light_centre() {
+    return Vec3f(0.0f, 0.0f, k_bowl_z) +
+           k_bowl_light_distance * Vec3f(std::sin(k_bowl_tilt), 0.0f, -std::cos(k_bowl_tilt));
+}
+
+std::string bowl_scene(const std::string& bowl_attrs) {
+    const Vec3f c = bowl_light_centre();
+    return fmt::format(
+        "Format 48 48 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples 2 2\n"
+        "PixelFilter \"box\" 1 1\nWorldBegin\n"
+        "AttributeBegin\nTranslate {} {} {}\nScale {} {} 1\nLight \"PxrRectLight\" \"key\" "
+        "\"float intensity\" [3000] \"int twoSided\" [1] \"int camera\" [0]\nAttributeEnd\n"
+        "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
+        "AttributeBegin\n{}Surface \"matte\" \"Kd\" [1]\nTranslate 0 0 {}\nSphere 1 0 1 360\n"
+        "AttributeEnd\nWorldEnd\n",
+        c.x, c.y, c.z, 2.0f * k_bowl_light_half, 2.0f * k_bowl_light_half, bowl_attrs, k_bowl_z);
+}
+
+/// For the bowl point seen through screen point (sx, sy) and a light point: 1 when the segment
+/// toward it meets the bowl again (its second crossing of the sphere lies in z >= 0), 2 when it
+/// leaves through the opening, 0 when the light is behind or grazing (cos < 0.15): there the far
+/// wall is met at a height 2 cos^2 above the tangent plane, which approaches the tessellation's
+/// resolution (2 max_error + 2e, docs/occlusion.md).
+int bowl_visibility(float sx, float sy, const Vec3f& light_point) {
+    const Vec3f x(sx, sy, std::sqrt(std::max(0.0f, 1.0f - sx * sx - sy * sy)));
+    const Vec3f d = glm::normalize(light_point - (x + Vec3f(0.0f, 0.0f, k_bowl_z)));
+    const float xd = glm::dot(x, d);
+    if (-xd < 0.15f) return 0;  // the inner normal is -x
+    const Vec3f exit = x - 2.0f * xd * d;
+    return exit.z >= 0.0f ? 1 : 2;
+}
+
+/// 1 when every light corner is hidden from every point within 1.5 pixels, 2 when every one is
+/// seen, 0 otherwise or near the rim (grazing views).
+int classify_bowl(int px, int py) {
+    const float pixel = 2.0f / 48;
+    bool all_hidden = true, all_seen = true;
+    for (int j = 0; j <= 4; ++j)
+        for (int i = 0; i <= 4; ++i) {
+            const float sx = -1.0f + (px + 0.5f + 0.75f * (i - 2)) * pixel;
+            const float sy = 1.0f - (py + 0.5f + 0.75f * (j - 2)) * pixel;
+            if (sx * sx + sy * sy > 0.8f) return 0;
+            for (float a : {-1.0f, 1.0f})
+                for (float b : {-1.0f, 1.0f}) {
+                    const Vec3f corner =
+                        bowl_light_centre() + k_bowl_light_half * Vec3f(a, b, 0.0f);
+                    const int v = bowl_visibility(sx, sy, corner);
+                    all_hidden = all_hidden && v == 1;
+                    all_seen = all_seen && v == 2;
+                }
+        }
+    return all_hidden ? 1 : all_seen ? 2 : 0;
+}
+
+TEST(Shadows, AConcaveTessellatedSurfaceShadowsItselfWithoutAcne) {
+    // Where the analytic bowl sees the whole light, every shadow ray must get through its own
+    // inscribed triangles (bitwise the render without shadows); where the far wall hides the
+    // light, every ray must be blocked (exactly 0).
+    const Image shadowed = render_rib(bowl_scene(""));
+    const Image no_cast = render_rib(bowl_scene("Attribute \"visibility\" \"int transmission\" [0]\n"));
+    int hidden = 0, seen = 0;
+    for (int y = 0; y < 48; ++y)
+        for (int x = 0; x < 48; ++x) {
+            const int cls = classify_bowl(x, y);
+            hidden += cls == 1, seen += cls == 2;
+            for (int c = 0; c < 3; ++c) {
+                if (cls == 1) {
+                    EXPECT_EQ(shadowed.at(x, y, c), 0.0f) << "shadowed pixel " << x << " " << y;
+                    EXPECT_GT(no_cast.at(x, y, c), 0.05f) << x << " " << y;
+                } else if (cls == 2) {
+                    EXPECT_EQ(shadowed.at(x, y, c), no_cast.at(x, y, c))
+                        << "lit pixel " << x << " " << y;
+                    EXPECT_GT(no_cast.at(x, y, c), 0.05f) << x << " " << y;
+                }
+            }
+        }
+    EXPECT_GT(hidden, 150);
+    EXPECT_GT(seen, 400);
+}
+
+TEST(Shadows, AConcaveSubdivisionDishLitAlongItsAxisIsNowhereShadowed) {
+    // A height-field dish z = -0.4 (x^2 + y^2) opening toward the camera, as a Catmull-Clark mesh
+    // of 3 x 3 faces, lit by a small distant light on its axis (on the camera's side). No ray
+    // toward the light can meet this height field again, so the image must equal the one without
+    // shadows, although the faces' triangles lie in front of the concave limit surface.
+    std::string points;
+    for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) {
+            const float x = -1.5f + i, y = -1.5f + j;
+            points += fmt::format("{} {} {} ", x, y, -0.4f * (x * x + y * y));
+        }
+    std::string indices;
+    for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i) {
+            const int a = j * 4 + i;
+            indices += fmt::format("{} {} {} {} ", a, a + 1, a + 5, a + 4);
+        }
+    auto scene = [&](const std::string& attrs) {
+        return fmt::format(
+            "Format 40 40 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\n"
+            "PixelSamples 2 2\nPixelFilter \"box\" 1 1\nWorldBegin\n"
+            "AttributeBegin\nTranslate 0 0 -15\nScale 0.6 0.6 1\nLight \"PxrRectLight\" \"key\" "
+            "\"float intensity\" [3000] \"int twoSided\" [1] \"int camera\" [0]\nAttributeEnd\n"
+            "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
+            "AttributeBegin\n{}Surface \"matte\" \"Kd\" [1]\nTranslate 0 0 5\n"
+            "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4 4 4 4] [{}] [\"interpolateboundary\"] "
+            "[0 0] [] [] \"P\" [{}]\nAttributeEnd\nWorldEnd\n",
+            attrs, indices, points);
+    };
+    const Image shadowed = render_rib(scene(""));
+    const Image no_cast = render_rib(scene("Attribute \"visibility\" \"int transmission\" [0]\n"));
+    ASSERT_EQ(shadowed.pixels.size(), no_cast.pixels.size());
+    int covered = 0, differ = 0;
+    for (int y = 0; y < 40; ++y)
+        for (int x = 0; x < 40; ++x) {
+            if (no_cast.at(x, y, 3) < 1.0f) continue;
+            ++covered;
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_GT(no_cast.at(x, y, c), 0.02f) << x << " " << y;
+                differ += shadowed.at(x, y, c) != no_cast.at(x, y, c);
+            }
+        }
+    EXPECT_GT(covered, 1000);
+    EXPECT_EQ(differ, 0);
 }
 
 TEST(Visibility, CameraInvisibleObjectsAreHiddenButCastShadows) {

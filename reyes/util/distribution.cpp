@@ -2,9 +2,7 @@
 
 #include "reyes/util/check.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
+#include <algorithm>
 #include <cmath>
 
 namespace tress {
@@ -118,80 +116,6 @@ int PiecewiseConstant1D::sample(float u, float* fraction) const {
 double PiecewiseConstant1D::probability(int i) const {
     if (!valid() || i < 0 || i >= size()) return 0.0;
     return bin_units(m_cdf.data(), size(), i) / k_units;
-}
-
-PiecewiseConstant2D::PiecewiseConstant2D(int width, int height, const RowFill& fill)
-    : m_width(width), m_height(height) {
-    TRESS_CHECK(width > 0 && height > 0);
-    const size_t w = static_cast<size_t>(width);
-    m_conditional.reset(new uint32_t[w * static_cast<size_t>(height)]);
-    // About four bins per guide entry in the rows, one per entry in the (short) marginal.
-    const int row_bits = std::min(std::max(ceil_log2(width) - 2, 0), 24);
-    m_conditional_guide_size = 1 << row_bits;
-    m_conditional_shift = 32 - row_bits;
-    m_conditional_guide.reset(new uint32_t[static_cast<size_t>(m_conditional_guide_size) * height]);
-
-    std::vector<double> row_sums(height);
-    tbb::parallel_for(tbb::blocked_range<int>(0, height, std::max(1, 16384 / width)),
-                      [&](const tbb::blocked_range<int>& range) {
-                          std::vector<double> row(w);
-                          for (int y = range.begin(); y != range.end(); ++y) {
-                              std::fill(row.begin(), row.end(), 0.0);
-                              fill(y, row);
-                              uint32_t* cdf = &m_conditional[w * y];
-                              row_sums[y] = build_cdf(row.data(), width, cdf);
-                              build_guide(cdf, width, m_conditional_guide_size,
-                                          m_conditional_shift,
-                                          &m_conditional_guide[static_cast<size_t>(
-                                                                   m_conditional_guide_size) *
-                                                               y]);
-                          }
-                      });
-
-    m_marginal.resize(height);
-    m_integral = build_cdf(row_sums.data(), height, m_marginal.data());
-    const int bits = std::min(ceil_log2(height), 24);
-    m_marginal_shift = 32 - bits;
-    m_marginal_guide.resize(size_t{1} << bits);
-    build_guide(m_marginal.data(), height, static_cast<int>(m_marginal_guide.size()),
-                m_marginal_shift, m_marginal_guide.data());
-}
-
-size_t PiecewiseConstant2D::memory_bytes() const {
-    const size_t h = static_cast<size_t>(m_height);
-    return sizeof(uint32_t) * (m_marginal.size() + m_marginal_guide.size() +
-                               (m_conditional ? h * (m_width + m_conditional_guide_size) : 0));
-}
-
-PiecewiseConstant2D::Sample PiecewiseConstant2D::sample(Vec2f u) const {
-    Sample s;
-    if (!valid()) return s;
-    const int y = invert(m_marginal.data(), m_height, m_marginal_guide.data(),
-                         static_cast<int>(m_marginal_guide.size()), m_marginal_shift, u.x,
-                         s.fraction.y);
-    const size_t row = static_cast<size_t>(y);
-    const uint32_t* cdf = &m_conditional[row * m_width];
-    const int x = invert(cdf, m_width,
-                         &m_conditional_guide[row * static_cast<size_t>(m_conditional_guide_size)],
-                         m_conditional_guide_size, m_conditional_shift, u.y, s.fraction.x);
-    s.cell = {x, y};
-    s.probability = static_cast<float>(static_cast<double>(bin_units(m_marginal.data(), m_height, y)) *
-                                       bin_units(cdf, m_width, x) / (k_units * k_units));
-    return s;
-}
-
-uint32_t PiecewiseConstant2D::row_units(int y) const {
-    return bin_units(m_marginal.data(), m_height, y);
-}
-
-uint32_t PiecewiseConstant2D::cell_units(int x, int y) const {
-    return bin_units(&m_conditional[static_cast<size_t>(y) * m_width], m_width, x);
-}
-
-float PiecewiseConstant2D::probability(int x, int y) const {
-    if (!valid() || x < 0 || y < 0 || x >= m_width || y >= m_height) return 0.0f;
-    return static_cast<float>(static_cast<double>(row_units(y)) * cell_units(x, y) /
-                              (k_units * k_units));
 }
 
 }  // namespace tress

@@ -139,24 +139,11 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
             args->valid[i] = 0;
             continue;
         }
-        if (s.has_skip) {
-            if (g.is_curves()) {
-                if (occluder_key(e.id, e.first_segment + (prim - e.first_prim)) == s.skip_key) {
-                    args->valid[i] = 0;
-                    continue;
-                }
-            } else if (e.id == s.skip_key) {
-                const Vec3f ng(RTCHitN_Ng_x(hit, n, i), RTCHitN_Ng_y(hit, n, i),
-                               RTCHitN_Ng_z(hit, n, i));
-                const Vec3f dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i),
-                                RTCRayN_dir_z(ray, n, i));
-                const float len = glm::length(ng);
-                // Distance of the origin from the hit's tangent plane.
-                if (!(len > 0.0f) || t * std::abs(glm::dot(ng, dir)) <= surface_tolerance * len) {
-                    args->valid[i] = 0;
-                    continue;
-                }
-            }
+        // A hair ray ignores the curve segment it leaves.
+        if (s.has_skip && g.is_curves() &&
+            occluder_key(e.id, e.first_segment + (prim - e.first_prim)) == s.skip_key) {
+            args->valid[i] = 0;
+            continue;
         }
         const Color3f op = g.opacity.empty() ? Color3f(1.0f) : g.opacity[prim];
         if (opaque(op)) {

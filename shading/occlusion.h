@@ -7,9 +7,10 @@
 // are exact. Semi-transparent occluders attenuate through an occlusion filter that multiplies
 // (1 - opacity) once per primitive (Embree may report a primitive twice) and opaque hits stop the
 // traversal. Self-intersection is handled per ray (make_shadow_ray): the origin is offset by a
-// float-rounding term scaled to |p|, hair rays start two fibre radii out, and a ray may name the
-// occluder element it leaves (skip key), whose hits are ignored (curves) or ignored only within
-// the tessellation error of the origin (surfaces). docs/occlusion.md has the rules and numbers.
+// float-rounding term scaled to |p|, hair rays start two fibre radii out and may name the curve
+// segment they leave (skip key), whose hits are ignored, and surface rays ignore triangles within
+// the tessellation error above their tangent plane (make_surface_shadow_ray).
+// docs/occlusion.md has the rules and numbers.
 // The input format (OccluderSet) is plain data: shading/ never sees reyes/ primitives.
 #pragma once
 
@@ -92,8 +93,8 @@ struct ShadowRay {
 /// `surface_normal` for a surface vertex (the origin moves off the surface, to the side wi
 /// leaves from, by the float rounding scale 1e-5 max|p|). tfar stops short of the light by
 /// 1e-4 distance plus that rounding scale at the light, so the emitter is never hit. `skip_key`
-/// names the occluder element the point lies on (occluder_key of its curve segment, or the mesh
-/// or sphere id), or nothing.
+/// is the occluder_key of the curve segment a hair point lies on, or nothing; it has no effect on
+/// meshes and spheres (surface points use make_surface_shadow_ray).
 ShadowRay make_shadow_ray(const Vec3f& p, const Vec3f& wi, float distance, float hair_width,
                           const Vec3f& surface_normal, std::optional<uint64_t> skip_key);
 

@@ -1,7 +1,8 @@
 // Primitive::add_occluders: curves pass their Bezier controls with radius = width / 2, normals and
 // per-segment opacity; full spheres become exact spheres and everything else triangles within the
 // stated chord error; castshadows off and emitters add nothing; a tessellated concave surface does
-// not shadow itself when the ray names it, yet still shadows its own far wall.
+// not shadow itself under the tangent-plane rule of surface rays, yet still shadows its own far
+// wall.
 #include <gtest/gtest.h>
 
 #include "reyes/basis.h"
@@ -209,7 +210,7 @@ TEST(Occluders, ATessellatedBowlDoesNotShadowItselfButShadowsItsFarWall) {
     const auto scene = OcclusionScene::build(set, nullptr);
     ASSERT_TRUE(scene);
     Pcg32 rng(9);
-    int with_key = 0, without_key = 0, far_wall = 0;
+    int surface_rule = 0, plain = 0, far_wall = 0;
     const int n = 400;
     for (int k = 0; k < n; ++k) {
         // Points low in the bowl, away from the lattice vertices; up leaves through the rim.
@@ -218,17 +219,17 @@ TEST(Occluders, ATessellatedBowlDoesNotShadowItselfButShadowsItsFarWall) {
         const Vec3f inner = -p;  // toward the centre
         const Vec3f up = glm::normalize(
             Vec3f(0.2f * (rng.next_float() - 0.5f), 0.2f * (rng.next_float() - 0.5f), 1.0f));
-        with_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner,
-                                                         uint64_t(77))) != Color3f(1.0f);
-        without_key += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner,
-                                                            std::nullopt)) != Color3f(1.0f);
-        // Across the bowl, horizontally: the far wall occludes even with the key.
+        surface_rule += scene->transmittance(make_surface_shadow_ray(p, up, k_infinity, inner)) !=
+                        Color3f(1.0f);
+        plain += scene->transmittance(make_shadow_ray(p, up, k_infinity, 0.0f, inner,
+                                                      std::nullopt)) != Color3f(1.0f);
+        // Across the bowl, horizontally: the far wall occludes under the surface rule too.
         const Vec3f across = glm::normalize(Vec3f(-p.x, -p.y, 0.0f));
-        far_wall += scene->transmittance(make_shadow_ray(p, across, k_infinity, 0.0f, inner,
-                                                         uint64_t(77))) == Color3f(0.0f);
+        far_wall += scene->transmittance(make_surface_shadow_ray(p, across, k_infinity, inner)) ==
+                    Color3f(0.0f);
     }
-    EXPECT_EQ(with_key, 0);
-    EXPECT_GT(without_key, n / 4);  // the tessellation error is real: the key is what fixes it
+    EXPECT_EQ(surface_rule, 0);
+    EXPECT_GT(plain, n / 4);  // the tessellation error is real: the surface rule is what fixes it
     EXPECT_EQ(far_wall, n);
 }
 

@@ -126,13 +126,17 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
     // from the direction, so the two agree up to the float resolution of wi. Checked: (1) f, pdf
     // and the weight f cos / pdf lie in the range of eval()/pdf() over the directions within
     // 4e-7 rad of wi (2x the measured angle round trip through a direction), widened by 1e-5;
-    // (2) for at least 97 % of the samples they equal eval()/pdf() at wi itself to 1e-5. A
+    // (2) the literal check, f and pdf equal to eval()/pdf() at wi to 1e-5 relative, for
+    // every sample at which wi determines them to 1e-5 (their range over that neighbourhood is
+    // narrower than 1e-5); the rest are lobe tails of beta or gamma near 1e-2 rad and 1/cos^2 near
+    // 1000, where one float step of wi moves eval by more than 1e-5 and no float direction could
+    // carry the sampled value; (3) >= 97 % of all samples equal eval(wi) to 1e-5 outright. A
     // lobe-only pdf, a missing 1/cos or a formula that differs from the density by more than
     // rounding fails (1) by orders of magnitude; a 1e-4 relative pdf error fails it too.
     Pcg32 rng(3);
     const float edges[] = {0.0f, 0x1p-24f, 0.25f, 0.5f, 0.75f, k_one_minus_epsilon};
     constexpr float k_delta = 4e-7f, k_rel = 1e-5f;
-    int64_t valid = 0, exact = 0;
+    int64_t valid = 0, exact = 0, conditioned = 0;
     for (const HairConfig& c : hair_config_grid()) {
         const SadeghiHair hair = make_hair(c);
         auto check = [&](Vec2f u) {
@@ -148,7 +152,12 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
             ASSERT_TRUE(within(s.pdf, r.pdf_lo, r.pdf_hi, k_rel))
                 << describe(c) << ": pdf " << s.pdf << " vs [" << r.pdf_lo << ", " << r.pdf_hi
                 << "] around wi, pdf(wi) " << e.pdf;
-            bool all_exact = std::abs(s.pdf - e.pdf) <= k_rel * e.pdf;
+            const auto equal = [&](float a, float b) { return std::abs(a - b) <= k_rel * b + 1e-30f; };
+            // wi determines eval to 1e-5 when the neighbourhood's range is that narrow.
+            bool determined = r.pdf_hi - r.pdf_lo <= 0.5f * k_rel * e.pdf;
+            for (int ch = 0; ch < 3; ++ch)
+                determined = determined && r.f_hi[ch] - r.f_lo[ch] <= 0.5f * k_rel * e.f[ch] + 1e-30f;
+            bool all_exact = equal(s.pdf, e.pdf);
             for (int ch = 0; ch < 3; ++ch) {
                 ASSERT_TRUE(within(s.f[ch], r.f_lo[ch], r.f_hi[ch], k_rel))
                     << describe(c) << ": f " << s.f[ch] << " vs [" << r.f_lo[ch] << ", "
@@ -159,9 +168,15 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
                 ASSERT_TRUE(within(w, r.f_lo[ch] * s.cos_term / r.pdf_hi,
                                    r.f_hi[ch] * s.cos_term / r.pdf_lo, 2.0f * k_rel))
                     << describe(c) << ": weight " << w;
-                all_exact = all_exact && std::abs(s.f[ch] - e.f[ch]) <= k_rel * e.f[ch] + 1e-30f;
+                all_exact = all_exact && equal(s.f[ch], e.f[ch]);
             }
             exact += all_exact;
+            if (determined) {
+                ++conditioned;
+                ASSERT_TRUE(all_exact) << describe(c) << ": sample() differs from eval(wi) by more "
+                                       << "than 1e-5 where wi determines eval: pdf " << s.pdf
+                                       << " vs " << e.pdf;
+            }
             ASSERT_GE(s.lobe, 0);
             ASSERT_GT(hair.lobe_probability(static_cast<HairLobe>(s.lobe)), 0.0f)
                 << "a lobe without energy was selected";
@@ -171,8 +186,11 @@ TEST(HairSampling, SampleAgreesWithPdfAndEval) {
         for (int n = 0; n < 20000; ++n) check(Vec2f(rng.next_float(), rng.next_float()));
     }
     EXPECT_GT(valid, 56 * 20000 * 99 / 100);
-    std::printf("  %lld valid samples, %.4f %% equal eval(wi) and pdf(wi) to 1e-5 relative\n",
-                static_cast<long long>(valid), 100.0 * double(exact) / double(valid));
+    std::printf("  %lld valid samples, %.4f %% equal eval(wi) and pdf(wi) to 1e-5 relative; "
+                "all %lld (%.4f %%) at which wi determines eval to 1e-5 do\n",
+                static_cast<long long>(valid), 100.0 * double(exact) / double(valid),
+                static_cast<long long>(conditioned), 100.0 * double(conditioned) / double(valid));
+    EXPECT_GT(double(conditioned), 0.5 * double(valid));  // measured 55.1 % (4e-7 rad is generous)
     EXPECT_GT(double(exact), 0.97 * double(valid));  // measured 98.8 %
 }
 

@@ -135,32 +135,37 @@ size_t EnvTable::memory_bytes() const {
            sizeof(double) * m_row_pdf_scale.size();
 }
 
-EnvTable::Sample EnvTable::sample(Vec2f u) const {
-    Sample s;
-    const int y = m_marginal.sample(u.x, &s.fraction.y);
-    const size_t row = static_cast<size_t>(y);
-    const double pos = std::clamp(static_cast<double>(u.y), 0.0, 1.0) * k_units;
-    const uint32_t t = static_cast<uint32_t>(std::min(pos, k_units - 1.0));
+EnvTable::Locus EnvTable::locate(Vec2f u) const {
+    Locus l;
+    l.row = m_marginal.sample(u.x, &l.fraction_y);
+    const size_t row = static_cast<size_t>(l.row);
+    l.pos = std::clamp(static_cast<double>(u.y), 0.0, 1.0) * k_units;
+    l.t = static_cast<uint32_t>(std::min(l.pos, k_units - 1.0));
     // The guide brackets the block (about 16 block starts, in one or two lines); count the
     // starts <= t in the bracket rather than bisect it (no mispredicted branches).
     const uint32_t* starts = &m_block_start[row * m_blocks];
     const uint32_t* guide = &m_guide[row * m_guide_size];
-    const uint32_t g = m_guide_shift >= 32 ? 0u : t >> m_guide_shift;
-    int lo = static_cast<int>(guide[g]);
+    const uint32_t g = m_guide_shift >= 32 ? 0u : l.t >> m_guide_shift;
+    const int lo = static_cast<int>(guide[g]);
     const int hi = g + 1 < static_cast<uint32_t>(m_guide_size) ? static_cast<int>(guide[g + 1])
                                                                : m_blocks - 1;
     int above = 0;
-    for (int k = lo + 1; k <= hi; ++k) above += starts[k] <= t ? 1 : 0;
-    lo += above;
+    for (int k = lo + 1; k <= hi; ++k) above += starts[k] <= l.t ? 1 : 0;
+    l.block = lo + above;
+    return l;
+}
+
+EnvTable::Sample EnvTable::finish(const Locus& l) const {
     // Inside the block's cache line: the last entry <= t (entry 0 is; padding never is).
-    const uint32_t* c = &m_cdf[row * m_padded_width + static_cast<size_t>(lo) * k_block];
+    const uint32_t* c = block_line(l);
     int n = 0;
-    for (int k = 1; k < k_block; ++k) n += c[k] <= t ? 1 : 0;
-    const int x = lo * k_block + n;
-    const uint32_t units = cell_units(x, row);
-    const double f = (pos - c[n]) / units;
-    s.fraction.x = std::clamp(static_cast<float>(f), 0.0f, k_one_minus_epsilon);
-    s.texel = {x, y};
+    for (int k = 1; k < k_block; ++k) n += c[k] <= l.t ? 1 : 0;
+    const int x = l.block * k_block + n;
+    const uint32_t units = cell_units(x, static_cast<size_t>(l.row));
+    const double f = (l.pos - c[n]) / units;
+    Sample s;
+    s.fraction = {std::clamp(static_cast<float>(f), 0.0f, k_one_minus_epsilon), l.fraction_y};
+    s.texel = {x, l.row};
     return s;
 }
 

@@ -1,18 +1,20 @@
-// The importance-sampling tables of a lat-long environment map: a piecewise-constant
-// distribution over its texels, proportional to luminance x texel solid angle, sampled by
-// continuous CDF inversion (pbrt-v3 section 13.6.7: the marginal over rows, then the row's
-// conditional), so the warp is monotone in u.x (rows) and, within a row, in u.y (columns) and
-// keeps the stratification of QMC samples. The row CDFs are 32-bit fixed point (the probability
-// reported for a texel is exactly the measure of the u that select it, and every texel of
-// positive weight keeps at least one unit of 2^-32) laid out for few cache misses per sample: a
-// row is cut into blocks of 16 texels whose 16 CDF entries fill one 64-byte line; a small
-// per-row guide table (Chen and Asau 1974) brackets the block starts, then the texel is found
-// inside its line by counting entries <= t. The density stays exactly per texel. Both tables
-// (full, and MIS-compensated: max(L - mean, 0), Karlik et al. 2019 eq. 12 with the mean as
-// offset) are built with one read of the map (which also applies the emission scale and rejects
-// bad texels), rows in parallel, in huge-page memory (lights/large_array.h), with no per-texel
-// transcendental (a row's conditional does not depend on its solid angle).
-// See docs/lights.md for the choice of method. Thread-safety: immutable after construction.
+// The importance-sampling tables of a lat-long environment map: a piecewise-constant distribution
+// over its texels, proportional to luminance x texel solid angle, sampled by continuous CDF
+// inversion (pbrt-v3 section 13.6.7: the marginal over rows, then the row's conditional), so the
+// warp is monotone in u.x (rows) and, within a row, in u.y (columns) and keeps the stratification
+// of QMC samples. The row CDFs are 32-bit fixed point (the probability reported for a texel is
+// exactly the measure of the u that select it, and every texel of positive weight keeps at least
+// one unit of 2^-32) laid out for few cache misses per sample: a row is cut into blocks of 16
+// texels whose 16 CDF entries fill one 64-byte line; a small per-row guide table (Chen and Asau
+// 1974) brackets the block starts, then the texel is found inside its line by counting entries <=
+// t. sample() is locate() (row and block, from the small arrays) then finish() (the texel, from the
+// block's line), so that a caller can prefetch the line, and the radiance of the block's texels, in
+// between. The density stays exactly per texel. Both tables (full, and MIS-compensated: max(L -
+// mean, 0), Karlik et al. 2019 eq. 12 with the mean as offset) are built with one read of the map
+// (which also applies the emission scale and rejects bad texels), rows in parallel, in huge-page
+// memory (lights/large_array.h), with no per-texel transcendental (a row's conditional does not
+// depend on its solid angle). See docs/lights.md for the choice of method. Thread-safety: immutable
+// after construction.
 #pragma once
 
 #include "lights/large_array.h"
@@ -46,9 +48,29 @@ public:
     /// Bytes held by the table.
     size_t memory_bytes() const;
 
+    /// Where a u falls before its texel is known: the row, the block of k_block texels and the
+    /// fixed-point position in the row's CDF, found from the small arrays only (the marginal,
+    /// the per-row guides and the block starts: 2.2 MB at 4096 x 2048, cache resident).
+    struct Locus {
+        int row = 0, block = 0;
+        uint32_t t = 0;       ///< position in the row's CDF, in units, truncated
+        double pos = 0.0;     ///< the same position, not truncated
+        float fraction_y = 0.0f;
+    };
+
     /// Warps u in [0,1)^2 to a texel: u.x picks the row, u.y the column. Monotone in u.x and,
     /// within a row, in u.y; `fraction` is continuous in u. Only for a valid table.
-    Sample sample(Vec2f u) const;
+    Sample sample(Vec2f u) const { return finish(locate(u)); }
+    /// The first half of sample(): the row and block of u. Only for a valid table.
+    Locus locate(Vec2f u) const;
+    /// The block's 64-byte line of CDF entries, the one line finish() reads (for a prefetch
+    /// between locate() and finish(): the table is too large for the caches).
+    const uint32_t* block_line(const Locus& l) const {
+        return &m_cdf[static_cast<size_t>(l.row) * m_padded_width +
+                      static_cast<size_t>(l.block) * k_block];
+    }
+    /// The second half of sample(): the texel inside the block, from the block's line.
+    Sample finish(const Locus& l) const;
     /// Exact probability that sample() returns texel t (0 outside the map or if invalid).
     double probability(Vec2i t) const;
     /// Density per unit solid angle of a direction in texel t: probability / solid angle.

@@ -1,9 +1,12 @@
 #include "lights/environment.h"
 
+#include "reyes/util/check.h"
 #include "reyes/util/sampling.h"
 #include "reyes/util/stats.h"
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 
 namespace tress {
 
@@ -85,22 +88,20 @@ bool EnvironmentLight::prepare(const Vec3f& p, LightPoint& lp) const {
     return m_fluence > 0.0f;
 }
 
-bool EnvironmentLight::sample(const LightPoint&, Vec2f u, LightTable table,
-                              LightSample& out) const {
-    if (!(m_fluence > 0.0f)) return false;
-    if (!has_map()) {
-        out.wi = sample_uniform_sphere(u);
-        out.Li = m_constant;
-        out.pdf = pdf_uniform_sphere();
-        out.distance = k_infinity;
-        return true;
-    }
-    const EnvTable& dist = table_for(table);
-    const EnvTable::Sample s = dist.sample(u);
-    // Start the fetch of the texel's radiance now; it overlaps the trigonometry below.
-    const float* rgb = &m_rgb[3 * (static_cast<size_t>(s.texel.y) * m_grid.width() + s.texel.x)];
-    __builtin_prefetch(rgb);
-    __builtin_prefetch(rgb + 2);
+void EnvironmentLight::prefetch(const EnvTable& dist, const EnvTable::Locus& l) const {
+    __builtin_prefetch(dist.block_line(l));
+    // The radiance of all k_block texels of the block (3 or 4 lines): which one is needed is
+    // known only from the CDF line, and waiting for it would put a second DRAM miss in series.
+    const int first = l.block * EnvTable::k_block;
+    const int count = std::min(EnvTable::k_block, m_grid.width() - first);
+    const uintptr_t begin = reinterpret_cast<uintptr_t>(texel_data({first, l.row}));
+    const uintptr_t end = begin + 3 * sizeof(float) * count;
+    for (uintptr_t line = begin & ~uintptr_t{63}; line < end; line += 64)
+        __builtin_prefetch(reinterpret_cast<const void*>(line));
+}
+
+bool EnvironmentLight::finish_sample(const EnvTable& dist, const EnvTable::Sample& s,
+                                     LightSample& out) const {
     out.wi = glm::normalize(m_render_from_light *
                             m_grid.direction(s.texel.x, s.texel.y, s.fraction));
     // pdf() and eval() find the texel from the render-space direction; do the same unless the
@@ -116,6 +117,63 @@ bool EnvironmentLight::sample(const LightPoint&, Vec2f u, LightTable table,
     out.Li = texel_rgb(t);
     out.distance = k_infinity;
     return true;
+}
+
+bool EnvironmentLight::sample(const LightPoint&, Vec2f u, LightTable table,
+                              LightSample& out) const {
+    if (!(m_fluence > 0.0f)) return false;
+    if (!has_map()) {
+        out.wi = sample_uniform_sphere(u);
+        out.Li = m_constant;
+        out.pdf = pdf_uniform_sphere();
+        out.distance = k_infinity;
+        return true;
+    }
+    const EnvTable& dist = table_for(table);
+    const EnvTable::Locus l = dist.locate(u);
+    prefetch(dist, l);
+    return finish_sample(dist, dist.finish(l), out);
+}
+
+int EnvironmentLight::sample_n(const LightPoint& lp, std::span<const Vec2f> u, LightTable table,
+                               std::span<LightSample> out) const {
+    TRESS_CHECK(u.size() == out.size());
+    const size_t n = u.size();
+    int drawn = 0;
+    if (!has_map() || !(m_fluence > 0.0f)) {
+        for (size_t i = 0; i < n; ++i) {
+            out[i] = LightSample{};
+            drawn += sample(lp, u[i], table, out[i]) ? 1 : 0;
+        }
+        return drawn;
+    }
+    const EnvTable& dist = table_for(table);
+    std::array<EnvTable::Locus, k_batch> loci;
+    std::array<EnvTable::Sample, k_batch> texels;
+    for (size_t first = 0; first < n; first += k_batch) {
+        const size_t m = std::min<size_t>(k_batch, n - first);
+        // Three passes, each with the fetches of all the samples in flight together: the row
+        // and block (cache-resident arrays), then the texel from the block's CDF line, then
+        // the direction, pdf and radiance.
+        for (size_t i = 0; i < m; ++i) {
+            loci[i] = dist.locate(u[first + i]);
+            __builtin_prefetch(dist.block_line(loci[i]));
+        }
+        for (size_t i = 0; i < m; ++i) {
+            texels[i] = dist.finish(loci[i]);
+            const float* rgb = texel_data(texels[i].texel);
+            __builtin_prefetch(rgb);
+            __builtin_prefetch(rgb + 2);
+        }
+        for (size_t i = 0; i < m; ++i) {
+            LightSample& s = out[first + i];
+            if (finish_sample(dist, texels[i], s))
+                ++drawn;
+            else
+                s = LightSample{};
+        }
+    }
+    return drawn;
 }
 
 float EnvironmentLight::pdf(const LightPoint&, const Vec3f& wi, LightTable table) const {

@@ -9,14 +9,17 @@
 // is nearly constant (the excess over the mean is under 1% of the integral) it falls back to the
 // full table. sample() reports the texel pdf() and eval() find from the returned direction: it
 // looks the texel up again unless the sample lies farther inside its texel than the rounding of
-// the direction can move it (see k_direction_error in environment.cpp). Axis convention:
-// lights/latlong.h. Thread-safety: immutable after construction.
+// the direction can move it (see k_direction_error in environment.cpp). A sample prefetches the
+// CDF line and the radiance of its block together (one DRAM wait instead of two in series);
+// sample_n() draws a shading point's samples with all their fetches in flight at once.
+// Axis convention: lights/latlong.h. Thread-safety: immutable after construction.
 #pragma once
 
 #include "lights/latlong.h"
 #include "lights/light.h"
 #include "lights/env_table.h"
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -34,6 +37,15 @@ public:
     LightKind kind() const override { return LightKind::environment; }
     bool prepare(const Vec3f& p, LightPoint& lp) const override;
     bool sample(const LightPoint& lp, Vec2f u, LightTable table, LightSample& out) const override;
+    /// Draws u.size() samples (out.size() must be the same): out[i] is, bit for bit, what
+    /// sample(lp, u[i], table, out[i]) writes when it returns true, and LightSample{} (pdf 0)
+    /// where it returns false. The memory fetches of up to k_batch samples are in flight at
+    /// once, so this is the cheaper way to draw a shading point's n_L samples from a large map.
+    /// Returns the number of samples with pdf > 0.
+    int sample_n(const LightPoint& lp, std::span<const Vec2f> u, LightTable table,
+                 std::span<LightSample> out) const;
+    /// Samples whose fetches sample_n() overlaps.
+    static constexpr int k_batch = 16;
     float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
     bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
               LightHit& out) const override;
@@ -66,10 +78,19 @@ private:
                    ? m_tables.compensated
                    : m_tables.full;
     }
+    // The texel's three floats in the map.
+    const float* texel_data(Vec2i t) const {
+        return &m_rgb[3 * (static_cast<size_t>(t.y) * m_grid.width() + t.x)];
+    }
     Color3f texel_rgb(Vec2i t) const {
-        const float* c = &m_rgb[3 * (static_cast<size_t>(t.y) * m_grid.width() + t.x)];
+        const float* c = texel_data(t);
         return {c[0], c[1], c[2]};
     }
+    // Prefetches the block's CDF line and the radiance of its texels (for one sample: the
+    // radiance is then in flight with the CDF line instead of after it).
+    void prefetch(const EnvTable& dist, const EnvTable::Locus& l) const;
+    // The direction, pdf and radiance of a table sample; false where the pdf is 0.
+    bool finish_sample(const EnvTable& dist, const EnvTable::Sample& s, LightSample& out) const;
     // The fractions inside a texel of row y beyond which the direction built from them is
     // certain to be found in that texel again: fraction.y in (y_lo, y_hi), fraction.x in
     // (x, 1 - x). Empty (y_lo >= y_hi or x >= 0.5) where rounding may cross the texel.

@@ -1,6 +1,9 @@
 // Benchmarks of the lights: environment table build time for 1k, 4k and 8k lat-long maps (both
 // tables, rows in parallel), and the cost per sample / per pdf of every light after its per-point
-// set-up, plus the set-up itself and light selection. Run:
+// set-up, plus the set-up itself and light selection. The environment is sampled with uniformly
+// random u (the worst case: every sample a random row of a 130 MB table) and in the integrator's
+// pattern (shading points of 16 stratified samples, one by one and through sample_n, as
+// throughput and as latency). Run:
 //   build-lights/tests/lights_bench --benchmark_min_time=0.2
 #include "lights/disk.h"
 #include "lights/environment.h"
@@ -9,11 +12,15 @@
 #include "lights/rect.h"
 #include "lights/sphere.h"
 #include "reyes/util/hash.h"
+#include "shading/sampler.h"
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <array>
+#include <bit>
+#include <span>
 #include <vector>
 
 namespace tress {
@@ -93,6 +100,94 @@ void BM_EnvironmentSampleAndPdfMis(benchmark::State& s) {
 BENCHMARK(BM_EnvironmentSample)->Arg(1024)->Arg(4096);
 BENCHMARK(BM_EnvironmentSampleAndPdf)->Arg(1024)->Arg(4096);
 BENCHMARK(BM_EnvironmentSampleAndPdfMis)->Arg(4096);
+
+// The integrator's access pattern: shading point after shading point (each its own stream of
+// Owen-scrambled Sobol points, shading/sampler.h), a handful of stratified samples each.
+// Counters: `per_sample` is the time per sample (an iteration is one shading point).
+constexpr int k_samples_per_point = 16;
+
+// All the samples of one shading point through sample_n.
+int draw_n(const EnvironmentLight& env, const LightPoint& lp, std::span<const Vec2f> u,
+           LightTable table, std::span<LightSample> out) {
+    return env.sample_n(lp, u, table, out);
+}
+
+std::array<Vec2f, k_samples_per_point> point_u(uint64_t point) {
+    std::array<Vec2f, k_samples_per_point> u;
+    const uint64_t seed = sample_stream(17, point, 0, 1);
+    for (int i = 0; i < k_samples_per_point; ++i) u[i] = sobol_2d(uint32_t(i), seed);
+    return u;
+}
+
+// batch: sample_n for the point's samples, else sample() one by one. dependent: the next
+// point's u waits for this point's last pdf (the integrator's BSDF work between samples leaves
+// the CPU no room to run ahead into the next sample's misses), so the time is a latency.
+void env_points(benchmark::State& state, LightTable table, bool batch, bool dependent) {
+    const auto env = make_env(static_cast<int>(state.range(0)));
+    LightPoint lp;
+    env->prepare(Vec3f(0.0f), lp);
+    uint64_t point = 0;
+    uint32_t carry = 0;
+    for (auto _ : state) {
+        std::array<Vec2f, k_samples_per_point> u = point_u(point++ & 0xffff);
+        std::array<LightSample, k_samples_per_point> s;
+        if (batch) {
+            if (dependent)
+                for (Vec2f& v : u) v.x = std::bit_cast<float>(std::bit_cast<uint32_t>(v.x) | carry);
+            benchmark::DoNotOptimize(draw_n(*env, lp, u, table, s));
+        } else {
+            for (int i = 0; i < k_samples_per_point; ++i) {
+                s[i] = LightSample{};
+                if (dependent)
+                    u[i].x = std::bit_cast<float>(std::bit_cast<uint32_t>(u[i].x) | carry);
+                env->sample(lp, u[i], table, s[i]);
+                carry = std::bit_cast<uint32_t>(s[i].pdf) >> 31;  // 0: pdf >= 0
+            }
+        }
+        benchmark::DoNotOptimize(s);
+        carry = std::bit_cast<uint32_t>(s[k_samples_per_point - 1].pdf) >> 31;
+    }
+    state.counters["per_sample"] = benchmark::Counter(
+        k_samples_per_point, benchmark::Counter::kIsIterationInvariantRate |
+                                 benchmark::Counter::kInvert);
+}
+void BM_EnvironmentPointsSample(benchmark::State& s) {
+    env_points(s, LightTable(s.range(1)), false, false);
+}
+void BM_EnvironmentPointsSampleN(benchmark::State& s) {
+    env_points(s, LightTable(s.range(1)), true, false);
+}
+void BM_EnvironmentPointsSampleLatency(benchmark::State& s) {
+    env_points(s, LightTable(s.range(1)), false, true);
+}
+void BM_EnvironmentPointsSampleNLatency(benchmark::State& s) {
+    env_points(s, LightTable(s.range(1)), true, true);
+}
+// Args: map width, table (0 full, 1 MIS-compensated).
+BENCHMARK(BM_EnvironmentPointsSample)->Args({1024, 0})->Args({4096, 0})->Args({4096, 1});
+BENCHMARK(BM_EnvironmentPointsSampleN)->Args({1024, 0})->Args({4096, 0})->Args({4096, 1});
+BENCHMARK(BM_EnvironmentPointsSampleLatency)->Args({4096, 0})->Args({4096, 1});
+BENCHMARK(BM_EnvironmentPointsSampleNLatency)->Args({4096, 0})->Args({4096, 1});
+
+// sample_n over uniformly random u, 16 at a time (the random-u benchmark, batched).
+void BM_EnvironmentSampleNRandom(benchmark::State& state) {
+    const auto env = make_env(static_cast<int>(state.range(0)));
+    const auto& u = random_u();
+    LightPoint lp;
+    env->prepare(Vec3f(0.0f), lp);
+    size_t i = 0;
+    for (auto _ : state) {
+        std::array<LightSample, k_samples_per_point> s;
+        benchmark::DoNotOptimize(draw_n(
+            *env, lp, std::span<const Vec2f>(&u[i], k_samples_per_point), LightTable::full, s));
+        benchmark::DoNotOptimize(s);
+        i = (i + k_samples_per_point) & (u.size() - 1);
+    }
+    state.counters["per_sample"] = benchmark::Counter(
+        k_samples_per_point, benchmark::Counter::kIsIterationInvariantRate |
+                                 benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_EnvironmentSampleNRandom)->Arg(4096);
 
 void BM_EnvironmentPdf(benchmark::State& state) {
     const auto env = make_env(4096);

@@ -61,6 +61,54 @@ struct Layout {
     int first_segment;
 };
 
+// Spreads the low 10 bits of v to every third bit (bit i -> bit 3i).
+inline uint32_t spread_bits3(uint32_t v) {
+    v &= 0x3ffu;
+    v = (v | (v << 16)) & 0x030000ffu;
+    v = (v | (v << 8)) & 0x0300f00fu;
+    v = (v | (v << 4)) & 0x030c30c3u;
+    v = (v | (v << 2)) & 0x09249249u;
+    return v;
+}
+
+// The request indices of the curves in the order of the 3-D Morton code (10 bits per axis) of
+// the centre of each curve's control-point box, within the box of all centres; ties (and curves
+// with non-finite points, put first) keep the request order, so the order is deterministic.
+std::vector<int> spatial_order(const CurvesDesc& d, const std::vector<Layout>& layout) {
+    const size_t n = layout.size();
+    std::vector<Vec3f> centre(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t c = r.begin(); c != r.end(); ++c) {
+                              Bounds3f b;
+                              const size_t v0 = layout[c].first_vertex;
+                              for (size_t i = v0; i < v0 + size_t(d.nvertices[c]); ++i)
+                                  b.extend(d.P[i]);
+                              centre[c] = b.centre();
+                          }
+                      });
+    Bounds3f all;
+    for (const Vec3f& c : centre)
+        if (is_finite(c)) all.extend(c);
+    const Vec3f lo = all.empty() ? Vec3f(0.0f) : all.min;
+    const Vec3f extent = all.empty() ? Vec3f(0.0f) : all.diagonal();
+    std::vector<std::pair<uint32_t, int>> keyed(n);
+    for (size_t c = 0; c < n; ++c) {
+        uint32_t code = 0;
+        if (is_finite(centre[c]))
+            for (int a = 0; a < 3; ++a) {
+                const float t = extent[a] > 0.0f ? (centre[c][a] - lo[a]) / extent[a] : 0.0f;
+                const auto q = static_cast<uint32_t>(std::clamp(t, 0.0f, 1.0f) * 1023.0f);
+                code |= spread_bits3(q) << a;
+            }
+        keyed[c] = {code, static_cast<int>(c)};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<int> order(n);
+    for (size_t k = 0; k < n; ++k) order[k] = keyed[k].second;
+    return order;
+}
+
 }  // namespace
 
 float* ControlArena::allocate(size_t count, std::shared_ptr<void>& owner) {
@@ -185,17 +233,25 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
     }
     data->m_first_segment.resize(ncurves + 1);
     data->m_curve_bounds.resize(ncurves);
+    // The stored order, and where each stored curve's segments start.
+    if (ncurves > size_t(k_spatial_min_curves)) data->m_source = spatial_order(d, layout);
+    int next_segment = 0;
+    for (size_t k = 0; k < ncurves; ++k) {
+        data->m_first_segment[k] = next_segment;
+        next_segment += layout[size_t(data->source_curve(static_cast<int>(k)))].nsegs;
+    }
 
     const std::array<float, 16> to_bezier =
         d.cubic ? to_bezier_matrix(d.basis.m) : std::array<float, 16>{};
     // Curves are independent (each writes its own segments and bound), so they convert in
     // parallel; the result does not depend on the thread count.
-    auto convert_curve = [&](size_t c) {
+    // Stored curve k is request curve c.
+    auto convert_curve = [&](size_t k) {
+        const size_t c = size_t(data->source_curve(static_cast<int>(k)));
         const int nv = d.nvertices[c];
         const Layout& l = layout[c];
         const size_t vertex_base = l.first_vertex, varying_base = l.first_varying;
-        const int seg_base = l.first_segment;
-        data->m_first_segment[c] = seg_base;
+        const int seg_base = data->m_first_segment[k];
         Bounds3f bound;
         float max_width = 0.0f;
         for (int s = 0; s < l.nsegs; ++s) {
@@ -229,7 +285,8 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
             const float wb = d.width_varying ? d.width[vb] : wa;
             elevate_line(wa, wb, q + 3, stride);
             if (data->ch_N >= 0)
-                for (int m = 0; m < 3; ++m) elevate_line(d.N[va][m], d.N[vb][m], q + data->ch_N + m, stride);
+                for (int m = 0; m < 3; ++m)
+                    elevate_line(d.N[va][m], d.N[vb][m], q + data->ch_N + m, stride);
             for (const Source& src : sources) {
                 const PrimvarData& pv = *src.pv;
                 const int comps = pv.components;
@@ -252,7 +309,7 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
             }
         }
         bound.pad(0.5f * max_width);
-        data->m_curve_bounds[c] = bound;
+        data->m_curve_bounds[k] = bound;
     };
     constexpr size_t k_grain = 256;  // curves per task: ~2k segments, far above the task cost
     tbb::parallel_for(tbb::blocked_range<size_t>(0, ncurves, k_grain),
@@ -276,21 +333,90 @@ Bounds3f CurvesPrimitive::bound() const {
     return b;
 }
 
+namespace {
+
+// A non-owning alias of p (no control block, so copying it costs no atomic operation): split
+// pieces borrow their root primitive's attributes and curve data, and the root outlives them
+// (the scene owns it through the render; see curves.h).
+template <typename T>
+std::shared_ptr<const T> borrow(const std::shared_ptr<const T>& p) {
+    return std::shared_ptr<const T>(std::shared_ptr<const T>(), p.get());
+}
+
+// The leaf of local segment s of stored curve `curve`: its id hashes the request id with the
+// curve's request index, whatever the stored order and however the curve was split to reach it.
+std::unique_ptr<Primitive> make_segment(const Primitive& parent,
+                                        const std::shared_ptr<const CurveData>& data, int curve,
+                                        int s) {
+    const uint64_t seg_id =
+        hash_combine({parent.id(), uint64_t(data->source_curve(curve)), uint64_t(s)});
+    return std::make_unique<CurveSegment>(borrow(parent.shared_attributes()), seg_id, borrow(data),
+                                          curve, data->first_segment(curve) + s, 0.0f, 1.0f,
+                                          parent.id());
+}
+
+// Splits local segments [first, end) (at least two) of a curve into two halves.
+void split_span(const Primitive& parent, const std::shared_ptr<const CurveData>& data, int curve,
+                int first, int end, std::vector<std::unique_ptr<Primitive>>& out) {
+    const int mid = first + (end - first) / 2;
+    for (const auto& [a, b] : {std::pair(first, mid), std::pair(mid, end)}) {
+        if (b - a == 1)
+            out.push_back(make_segment(parent, data, curve, a));
+        else
+            out.push_back(std::make_unique<CurveSpan>(borrow(parent.shared_attributes()),
+                                                      parent.id(), borrow(data), curve, a, b));
+    }
+}
+
+}  // namespace
+
 void CurvesPrimitive::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
-    // Ranges of many curves halve (so bounds stay tight for culling); small ranges become segments.
-    constexpr int k_leaf_curves = 4;
-    if (m_end - m_first > k_leaf_curves) {
+    // Ranges of curves halve (in space: the curves are stored in spatial order); one curve halves
+    // its segment range, so the parts of it in later bands of buckets wait as one piece.
+    if (m_end - m_first > 1) {
         const int mid = m_first + (m_end - m_first) / 2;
-        out.push_back(std::make_unique<CurvesPrimitive>(shared_attributes(), id(), m_data, m_first, mid));
-        out.push_back(std::make_unique<CurvesPrimitive>(shared_attributes(), id(), m_data, mid, m_end));
+        out.push_back(std::make_unique<CurvesPrimitive>(borrow(shared_attributes()), id(),
+                                                        borrow(m_data), m_first, mid));
+        out.push_back(std::make_unique<CurvesPrimitive>(borrow(shared_attributes()), id(),
+                                                        borrow(m_data), mid, m_end));
         return;
     }
-    for (int c = m_first; c < m_end; ++c)
-        for (int s = 0; s < m_data->segment_count(c); ++s) {
-            const uint64_t seg_id = hash_combine({id(), uint64_t(c), uint64_t(s)});
-            out.push_back(std::make_unique<CurveSegment>(shared_attributes(), seg_id, m_data, c,
-                                                         m_data->first_segment(c) + s, 0.0f, 1.0f, id()));
+    for (int c = m_first; c < m_end; ++c) {
+        const int n = m_data->segment_count(c);
+        if (n > 1)
+            split_span(*this, m_data, c, 0, n, out);
+        else if (n == 1)
+            out.push_back(make_segment(*this, m_data, c, 0));
+    }
+}
+
+CurveSpan::CurveSpan(std::shared_ptr<const Attributes> attributes, uint64_t request_id,
+                     std::shared_ptr<const CurveData> data, int curve, int first_segment,
+                     int end_segment)
+    : Primitive(std::move(attributes), request_id),
+      m_data(std::move(data)),
+      m_curve(curve),
+      m_first(first_segment),
+      m_end(end_segment) {}
+
+Bounds3f CurveSpan::bound() const {
+    const int stride = m_data->stride();
+    const int base = m_data->first_segment(m_curve);
+    Bounds3f b;
+    float max_width = 0.0f;
+    for (int s = m_first; s < m_end; ++s) {
+        const float* q = m_data->controls(base + s);
+        for (int k = 0; k < 4; ++k) {
+            b.extend(Vec3f(q[k * stride], q[k * stride + 1], q[k * stride + 2]));
+            max_width = std::max(max_width, std::abs(q[k * stride + 3]));
         }
+    }
+    b.pad(0.5f * max_width);
+    return b;
+}
+
+void CurveSpan::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
+    split_span(*this, m_data, m_curve, m_first, m_end, out);
 }
 
 CurveSegment::CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
@@ -375,10 +501,12 @@ std::optional<Vec2i> CurveSegment::dice_rate(const DiceContext& ctx) const {
 
 void CurveSegment::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
     const float tm = 0.5f * (m_t0 + m_t1);
-    out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(0), m_data, m_curve,
-                                                 m_segment, m_t0, tm, m_request_id));
-    out.push_back(std::make_unique<CurveSegment>(shared_attributes(), child_id(1), m_data, m_curve,
-                                                 m_segment, tm, m_t1, m_request_id));
+    out.push_back(std::make_unique<CurveSegment>(borrow(shared_attributes()), child_id(0),
+                                                 borrow(m_data), m_curve, m_segment, m_t0, tm,
+                                                 m_request_id));
+    out.push_back(std::make_unique<CurveSegment>(borrow(shared_attributes()), child_id(1),
+                                                 borrow(m_data), m_curve, m_segment, tm, m_t1,
+                                                 m_request_id));
 }
 
 void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {

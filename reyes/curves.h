@@ -6,6 +6,15 @@
 // Dicing makes a ribbon grid two (or more) vertices across and n along: without N the ribbon faces
 // the camera, its sideways direction recomputed at every diced vertex from the tangent and the
 // view vector; with N it lies perpendicular to N.
+// Spatial order: a request of more curves than one split leaf holds stores its curves sorted along
+// a 3-D Morton curve (Morton 1966) of their control-hull centres, so halving a range of curves
+// halves it in space (the ranges form a bounding volume hierarchy, as in Lauterbach et al. 2009's
+// LBVH), and one curve splits into halves of its segment range before single segments; pieces
+// below the band of buckets being rendered thus wait in a few large, tight pieces. Ids come from
+// the curve's index in the request, so they (and the image) do not depend on the order.
+// Lifetime: the pieces split() makes borrow the attributes and CurveData of the primitive split
+// first (non-owning, so making and freeing the million pieces of a groom costs no atomic
+// reference counting): that root primitive must outlive every piece split from it.
 #pragma once
 
 #include "reyes/basis.h"
@@ -55,6 +64,11 @@ public:
                                                   ControlArena* arena = nullptr);
 
     int curve_count() const { return static_cast<int>(m_first_segment.size()) - 1; }
+    /// The index in the request (RIB order) of stored curve `curve`: curves of a request of more
+    /// than k_spatial_min_curves are stored in spatial order, others in request order.
+    int source_curve(int curve) const { return m_source.empty() ? curve : m_source[curve]; }
+    /// Requests with more curves than this are stored in spatial (Morton) order.
+    static constexpr int k_spatial_min_curves = 4;
     int segment_count(int curve) const { return m_first_segment[curve + 1] - m_first_segment[curve]; }
     int first_segment(int curve) const { return m_first_segment[curve]; }
     int total_segments() const { return m_first_segment.back(); }
@@ -79,10 +93,13 @@ private:
     std::shared_ptr<void> m_storage;  // owns m_controls
     float* m_controls = nullptr;      // total_segments() * 4 * m_stride floats
     std::vector<Bounds3f> m_curve_bounds;
+    std::vector<int> m_source;  // request index per stored curve; empty: the identity
     int m_stride = 4;
 };
 
-/// A range of whole curves of one request (the top-level primitive and its first splits).
+/// A range of whole stored curves of one request (the top-level primitive and its first splits):
+/// a range of several curves splits into two halves, a single curve into two CurveSpans (or
+/// segments). Children keep the request's id.
 class CurvesPrimitive : public Primitive {
 public:
     CurvesPrimitive(std::shared_ptr<const Attributes> attributes, uint64_t id,
@@ -96,6 +113,23 @@ public:
 private:
     std::shared_ptr<const CurveData> m_data;
     int m_first, m_end;
+};
+
+/// Segments [first, end) of one stored curve (at least two), from the split of a curve: splits
+/// into two halves of the range, each a CurveSpan or, for one segment, a CurveSegment. Keeps the
+/// request's id; segments get the same ids as when a whole curve splits into them at once.
+class CurveSpan : public Primitive {
+  public:
+    CurveSpan(std::shared_ptr<const Attributes> attributes, uint64_t request_id,
+              std::shared_ptr<const CurveData> data, int curve, int first_segment, int end_segment);
+    Bounds3f bound() const override;
+    std::optional<Vec2i> dice_rate(const DiceContext&) const override { return std::nullopt; }
+    void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
+    void dice(const DiceContext&, Vec2i, Grid&) const override {}
+
+  private:
+    std::shared_ptr<const CurveData> m_data;
+    int m_curve, m_first, m_end;  // local segment indices within the curve
 };
 
 /// A piece [t0, t1] of one cubic Bezier segment: the leaf that dices into a ribbon.

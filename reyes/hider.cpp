@@ -122,7 +122,17 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
     const float fx0 = float(m_x0), fx1 = float(m_x1), fy0 = float(m_y0), fy1 = float(m_y1);
     const int width = m_x1 - m_x0;
     const Vec3f* R = g.raster.data();
-    for (int j = 0; j + 1 < g.nv; ++j)
+    const int bands = static_cast<int>(g.band_bounds.size());
+    for (int j = 0; j + 1 < g.nv; ++j) {
+        // A band of rows outside the sample region holds no micropolygon that could pass the
+        // test below (its bound contains theirs): skip to the next band.
+        if (j % ShadedGrid::k_band_rows == 0 && j / ShadedGrid::k_band_rows < bands) {
+            const Bounds2f& bb = g.band_bounds[j / ShadedGrid::k_band_rows];
+            if (!(bb.max.x >= fx0 && bb.min.x < fx1 && bb.max.y >= fy0 && bb.min.y < fy1)) {
+                j += ShadedGrid::k_band_rows - 1;
+                continue;
+            }
+        }
         for (int i = 0; i + 1 < g.nu; ++i) {
             const int ia = j * g.nu + i, ib = ia + 1, ic = ia + g.nu + 1, id = ia + g.nu;
             const Vec3f ra = R[ia], rb = R[ib], rc = R[ic], rd = R[id];
@@ -257,6 +267,7 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
                 }
             }
         }
+    }
     s_micropolygons.add(mps);
     s_depth_culled.add(depth_culled);
     s_sample_tests.add(tests);

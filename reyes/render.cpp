@@ -7,6 +7,7 @@
 #include "reyes/util/log.h"
 #include "reyes/util/stats.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -14,6 +15,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <thread>
 
@@ -36,6 +38,8 @@ const stats::Counter s_peak_pieces("memory/peak leaves and waiting pieces in fli
 const stats::Counter s_peak_grid_bytes("memory/peak shaded grids in flight", stats::Kind::bytes);
 const stats::Counter s_time_split("time/bound+split", stats::Kind::time_ns);
 const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
+// Thread time of the buckets' leaf loops (occlusion tests and sampling, less dicing and
+// shading) and of resolving the samples.
 const stats::Counter s_time_hide("time/hide", stats::Kind::time_ns);
 const stats::Counter s_time_filter("time/filter", stats::Kind::time_ns);
 const stats::Counter s_time_buckets("time/buckets (wall)", stats::Kind::time_ns);
@@ -52,15 +56,19 @@ struct Piece {
 
 /// A diceable leaf in flight: from the band of buckets where its bound starts to the band where
 /// it ends. It is diced and shaded once (std::call_once), and its grid is freed when the last
-/// bucket it overlaps is done with it.
+/// bucket it overlaps is done with it. What every bucket visit reads comes first.
 struct Leaf {
+    /// The grid once it is shaded, for prefetching by a bucket that has not reached the leaf
+    /// yet (reading `grid` there would race with the dicing thread).
+    std::atomic<const ShadedGrid*> ready{nullptr};
+    std::once_flag once;
+    std::shared_ptr<const ShadedGrid> grid;
     Piece piece;
     Vec2i rate;
     Bounds2f raster;
     float zmin = 0.0f;
     int last_band = 0;
-    std::once_flag once;
-    std::shared_ptr<const ShadedGrid> grid;
+    uint64_t order = 0;  // the primitive's stable id, read while the primitive is in cache
 };
 
 /// What a bucket needs to sort and cull a leaf without touching it.
@@ -134,6 +142,7 @@ public:
                     leaf->rate = *rate;
                     leaf->raster = r;
                     leaf->zmin = std::max(b.min.z, 0.0f);
+                    leaf->order = leaf->piece.primitive->id();
                     leaf->last_band = m_bands.last(r);
                     leaves.push_back(std::move(leaf));
                     continue;
@@ -265,7 +274,9 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     std::vector<std::vector<std::unique_ptr<Leaf>>> retire(nby);  // leaves by their last band
     std::vector<std::unique_ptr<std::atomic<int>[]>> refs(nby);  // by the band that made them
     std::vector<int> refs_last(nby, -1);  // the last band a leaf made in that band reaches
-    std::vector<std::vector<BucketEntry>> bucket_leaves(nbx);
+    // The leaves over each bucket column of the band, in one part per thread that listed them.
+    tbb::enumerable_thread_specific<std::vector<std::vector<BucketEntry>>> column_parts(
+        [nbx] { return std::vector<std::vector<BucketEntry>>(nbx); });
 
     HiderSettings hs;
     hs.samples_x = std::max(1, options.pixel_samples_x);
@@ -295,6 +306,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             Leaf& leaf = *e.leaf;
             if (leaf.grid) grid_bytes -= static_cast<int64_t>(leaf.grid->memory_bytes());
             else s_never_diced.add();
+            leaf.ready.store(nullptr, std::memory_order_relaxed);
             leaf.grid.reset();
         }
     };
@@ -304,12 +316,40 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         const int x1 = std::min(x0 + bw, cx1), y1 = std::min(y0 + bh, cy1);
         BucketHider hider(hs, std::max(x0 - pad_x, 0), std::max(y0 - pad_y, 0),
                           std::min(x1 + pad_x, camera.xres()), std::min(y1 + pad_y, camera.yres()));
-        std::vector<BucketEntry>& list = bucket_leaves[bx];
+        std::vector<BucketEntry> list;
+        {
+            size_t total = 0;
+            for (const auto& parts : column_parts) total += parts[bx].size();
+            list.reserve(total);
+            for (auto& parts : column_parts) {
+                list.insert(list.end(), parts[bx].begin(), parts[bx].end());
+                std::vector<BucketEntry>().swap(parts[bx]);
+            }
+        }
+        // Entries have distinct (zmin, order) keys, so the sorted list does not depend on the
+        // parts' order.
         std::sort(list.begin(), list.end(), [](const BucketEntry& a, const BucketEntry& c) {
             return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
         });
         int64_t culled = 0;
-        for (const BucketEntry& e : list) {
+        // time/hide is this loop's time less the dicing and shading done in it (two clock reads
+        // per bucket and per grid diced, not per leaf sampled).
+        using Clock = std::chrono::steady_clock;
+        const Clock::time_point loop_start = Clock::now();
+        Clock::duration diced_in_loop{};
+        for (size_t k = 0; k < list.size(); ++k) {
+            const BucketEntry& e = list[k];
+            // The leaves come from all over memory: fetch the next ones' leaf and grid early (a
+            // grid this bucket has still to visit is alive: the bucket holds a reference).
+            if (k + 2 < list.size()) __builtin_prefetch(&list[k + 2].leaf->ready);
+            if (k + 1 < list.size()) {
+                const ShadedGrid* next = list[k + 1].leaf->ready.load(std::memory_order_acquire);
+                if (next) {
+                    __builtin_prefetch(next);
+                    __builtin_prefetch(next->raster.data());
+                    __builtin_prefetch(next->band_bounds.data());
+                }
+            }
             Leaf& leaf = *e.leaf;
             if (hider.occluded(e.raster, e.zmin)) {
                 ++culled;
@@ -317,6 +357,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 continue;
             }
             std::call_once(leaf.once, [&] {
+                const Clock::time_point dice_start = Clock::now();
                 // One grid per thread, reused, so dicing only resizes its arrays (a fresh one if
                 // shading ever lets this thread run another bucket's dicing inside it).
                 thread_local Grid reused;
@@ -336,16 +377,19 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 shade_grid(grid, sctx, *shaded);
                 const int64_t now = grid_bytes += static_cast<int64_t>(shaded->memory_bytes());
                 int64_t peak = peak_grid_bytes.load();
-                while (now > peak && !peak_grid_bytes.compare_exchange_weak(peak, now)) {}
+                while (now > peak && !peak_grid_bytes.compare_exchange_weak(peak, now)) {
+                }
+                leaf.ready.store(shaded.get(), std::memory_order_release);
                 leaf.grid = std::move(shaded);
                 if (mine) busy = false;
+                diced_in_loop += Clock::now() - dice_start;
             });
-            if (leaf.grid) {
-                const stats::ScopedTimer timer(s_time_hide);
-                hider.sample(*leaf.grid, e.order);
-            }
+            if (leaf.grid) hider.sample(*leaf.grid, e.order);
             release(e);
         }
+        s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                            Clock::now() - loop_start - diced_in_loop)
+                            .count());
         s_culled_occlusion.add(culled);
         list.clear();
         list.shrink_to_fit();
@@ -397,9 +441,10 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                     std::atomic<int>* r = &refs[band][slot++];
                     r->store(n);
                     refs_last[band] = std::max(refs_last[band], leaf->last_band);
-                    active.push_back({{leaf->zmin, leaf->piece.primitive->id(), leaf->raster,
-                                       leaf.get(), r},
-                                      cols.x, cols.y, leaf->last_band});
+                    active.push_back({{leaf->zmin, leaf->order, leaf->raster, leaf.get(), r},
+                                      cols.x,
+                                      cols.y,
+                                      leaf->last_band});
                     retire[leaf->last_band].push_back(std::move(leaf));
                 }
                 leaf_count += static_cast<int64_t>(l.leaves.size());
@@ -407,8 +452,17 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             }
             peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
             // 2. The leaves over each bucket of the band, with what sorting and culling read.
-            for (const ActiveLeaf& a : active)
-                for (int bx = a.col0; bx <= a.col1; ++bx) bucket_leaves[bx].push_back(a.entry);
+            arena.execute([&] {
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4096),
+                                  [&](const tbb::blocked_range<size_t>& r) {
+                                      auto& parts = column_parts.local();
+                                      for (size_t i = r.begin(); i != r.end(); ++i) {
+                                          const ActiveLeaf& a = active[i];
+                                          for (int bx = a.col0; bx <= a.col1; ++bx)
+                                              parts[bx].push_back(a.entry);
+                                      }
+                                  });
+            });
         }
         // 3. Render the band's buckets in parallel.
         {
@@ -422,8 +476,16 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         }
         // 4. Leaves that end in this band are done.
         std::erase_if(active, [&](const ActiveLeaf& a) { return a.last_band <= band; });
-        retire[band].clear();
-        retire[band].shrink_to_fit();
+        // Freeing them touches every leaf and primitive (cold): in parallel.
+        {
+            std::vector<std::unique_ptr<Leaf>> done = std::move(retire[band]);
+            arena.execute([&] {
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, done.size(), 1024),
+                                  [&](const tbb::blocked_range<size_t>& r) {
+                                      for (size_t i = r.begin(); i != r.end(); ++i) done[i].reset();
+                                  });
+            });
+        }
         // The reference counts made in a band live until every leaf made there is retired.
         for (int k = 0; k <= band; ++k)
             if (refs[k] && refs_last[k] <= band) refs[k].reset();

@@ -85,7 +85,28 @@ void ShadeContext::layout_aovs(const LightList& lights) {
 
 size_t ShadedGrid::memory_bytes() const {
     return raster.capacity() * sizeof(Vec3f) + (Ci.capacity() + Oi.capacity()) * sizeof(Color3f) +
-           aov.capacity() * sizeof(float) + sizeof(*this);
+           aov.capacity() * sizeof(float) + band_bounds.capacity() * sizeof(Bounds2f) +
+           sizeof(*this);
+}
+
+void compute_band_bounds(ShadedGrid& g) {
+    // `x < min` style updates ignore NaN: a micropolygon with a NaN vertex is never sampled, and
+    // it must not hide its finite neighbours.
+    const int rows = std::max(g.nv - 1, 0);
+    g.band_bounds.assign(size_t(rows + ShadedGrid::k_band_rows - 1) / ShadedGrid::k_band_rows,
+                         Bounds2f());
+    for (size_t b = 0; b < g.band_bounds.size(); ++b) {
+        Bounds2f& bb = g.band_bounds[b];
+        const int j0 = static_cast<int>(b) * ShadedGrid::k_band_rows;
+        const int j1 = std::min(j0 + ShadedGrid::k_band_rows, g.nv - 1);
+        for (int k = j0 * g.nu; k < (j1 + 1) * g.nu; ++k) {
+            const Vec3f& r = g.raster[k];
+            if (r.x < bb.min.x) bb.min.x = r.x;
+            if (r.x > bb.max.x) bb.max.x = r.x;
+            if (r.y < bb.min.y) bb.min.y = r.y;
+            if (r.y > bb.max.y) bb.max.y = r.y;
+        }
+    }
 }
 
 void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
@@ -98,18 +119,41 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     out.grid_id = grid.grid_id;
     out.raster.resize(n);
     out.Ci.resize(n);
-    out.Oi.resize(n);
     out.aov_stride = ctx.aov_floats;
     out.aov.assign(size_t(n) * ctx.aov_floats, 0.0f);
     out.raster_bound = Bounds2f();
     out.zmin = k_infinity;
+    // An opaque grid keeps no opacities (the hider reads none): a third of its memory.
+    auto opacity = [&](int k) { return glm::clamp(grid.Os[k], Color3f(0.0f), Color3f(1.0f)); };
     out.opaque = true;
+    for (int k = 0; k < n && out.opaque; ++k) out.opaque = opacity(k) == Color3f(1.0f);
+    out.Oi.clear();
+    if (!out.opaque) {
+        out.Oi.resize(n);
+        for (int k = 0; k < n; ++k) out.Oi[k] = opacity(k);
+    }
     for (int k = 0; k < n; ++k) {
         out.raster[k] = camera.raster_from_camera(grid.P[k]);
         out.raster_bound.extend(Vec2f(out.raster[k]));
         out.zmin = std::min(out.zmin, out.raster[k].z);
-        out.Oi[k] = glm::clamp(grid.Os[k], Color3f(0.0f), Color3f(1.0f));
-        if (out.Oi[k] != Color3f(1.0f)) out.opaque = false;
+    }
+    compute_band_bounds(out);
+    // Band bounds; `x < min` style updates ignore NaN (a micropolygon with a NaN vertex is never
+    // sampled, and it must not hide its finite neighbours).
+    const int rows = std::max(grid.nv - 1, 0);
+    out.band_bounds.assign(size_t(rows + ShadedGrid::k_band_rows - 1) / ShadedGrid::k_band_rows,
+                           Bounds2f());
+    for (size_t b = 0; b < out.band_bounds.size(); ++b) {
+        Bounds2f& bb = out.band_bounds[b];
+        const int j0 = static_cast<int>(b) * ShadedGrid::k_band_rows;
+        const int j1 = std::min(j0 + ShadedGrid::k_band_rows, grid.nv - 1);
+        for (int k = j0 * grid.nu; k < (j1 + 1) * grid.nu; ++k) {
+            const Vec3f& r = out.raster[k];
+            if (r.x < bb.min.x) bb.min.x = r.x;
+            if (r.x > bb.max.x) bb.max.x = r.x;
+            if (r.y < bb.min.y) bb.min.y = r.y;
+            if (r.y > bb.max.y) bb.max.y = r.y;
+        }
     }
 
     const Material& material = *grid.attributes->material;

@@ -33,12 +33,19 @@ struct ShadedGrid {
     int nu = 0, nv = 0;
     uint64_t grid_id = 0;
     std::vector<Vec3f> raster;   ///< raster x, y and camera depth z per vertex
-    std::vector<Color3f> Ci, Oi; ///< colour (not premultiplied) and opacity per vertex
+    std::vector<Color3f> Ci;     ///< colour (not premultiplied) per vertex
+    std::vector<Color3f> Oi;     ///< opacity per vertex; empty when the grid is opaque
     std::vector<float> aov;      ///< aov_stride floats per vertex
     int aov_stride = 0;
-    bool opaque = true;          ///< every Oi is (1, 1, 1)
+    bool opaque = true;  ///< every vertex opacity is (1, 1, 1), and Oi is empty
     Bounds2f raster_bound;
     float zmin = 0.0f;
+    /// Raster x-y bound of the vertices of each band of k_band_rows micropolygon rows (rows
+    /// [b * k_band_rows, (b + 1) * k_band_rows] of vertices, clamped), ignoring NaN coordinates:
+    /// it contains the bound of every micropolygon of the band whose vertices are finite, so the
+    /// hider skips a band outside its bucket without looking at its micropolygons.
+    std::vector<Bounds2f> band_bounds;
+    static constexpr int k_band_rows = 8;
 
     size_t memory_bytes() const;
 };
@@ -53,6 +60,9 @@ struct ShadeContext {
     /// Fills aovs' offsets into `lighting` (call after aovs is final).
     void layout_aovs(const LightList& lights);
 };
+
+/// Fills g.band_bounds from g.raster, g.nu and g.nv (shade_grid calls it).
+void compute_band_bounds(ShadedGrid& g);
 
 /// Shades every vertex of `grid` and fills `out`.
 void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out);

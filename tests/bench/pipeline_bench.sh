@@ -2,13 +2,20 @@
 # The pipeline alone (dice + hide + filter, Surface "constant") on a 100,000-strand groom at
 # 1920x1080, then on 200,000 strands at the same size to show how peak memory grows.
 # Usage: tests/bench/pipeline_bench.sh [build-dir] [threads]
+# STRANDS="100000 200000" picks the groom sizes; KEEP=dir writes the grooms, scenes and images
+# there and keeps them (for profiling: perf record ... tress render dir/scene100000.rib).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build}
 threads=${2:-0}
 tress=$build/reyes/tress
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+if [[ -n "${KEEP:-}" ]]; then
+  mkdir -p "$KEEP"
+  work=$(cd "$KEEP" && pwd)
+else
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+fi
 for strands in ${STRANDS:-100000 200000}; do
   "$tress" groom -o "$work/hair$strands.rib" --strands $strands --style wavy --length 1.1 \
     --root-width 0.004 --tip-width 0.001 --seed 3 --sphere 1 --cap-angle 75 > /dev/null

@@ -43,7 +43,7 @@ public:
     /// once, so this is the cheaper way to draw a shading point's n_L samples from a large map.
     /// Returns the number of samples with pdf > 0.
     int sample_n(const LightPoint& lp, std::span<const Vec2f> u, LightTable table,
-                 std::span<LightSample> out) const;
+                 std::span<LightSample> out) const override;
     /// Samples whose fetches sample_n() overlaps.
     static constexpr int k_batch = 16;
     float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;

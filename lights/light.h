@@ -9,6 +9,7 @@
 #include "reyes/util/math.h"
 
 #include <array>
+#include <span>
 #include <string>
 
 namespace tress {
@@ -58,6 +59,13 @@ public:
     /// Draws a direction towards the light from a 2-D sample in [0,1)^2.
     virtual bool sample(const LightPoint& lp, Vec2f u, LightTable table,
                         LightSample& out) const = 0;
+
+    /// Draws u.size() samples into out (the same size): out[i] is what sample(lp, u[i], table,
+    /// out[i]) writes when it returns true and LightSample{} (pdf 0) where it returns false.
+    /// Returns the number of samples with pdf > 0. Lights whose tables are larger than the caches
+    /// override it to keep the samples' memory fetches in flight together.
+    virtual int sample_n(const LightPoint& lp, std::span<const Vec2f> u, LightTable table,
+                         std::span<LightSample> out) const;
 
     /// The density sample() has for direction wi (0 where it never samples).
     virtual float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const = 0;

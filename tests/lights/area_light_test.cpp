@@ -168,6 +168,38 @@ TEST(AreaLights, SampleAgreesWithPdfAndEval) {
     }
 }
 
+TEST(AreaLights, BatchSamplingEqualsOneByOne) {
+    // Light::sample_n (the default the area lights inherit) against sample() for every u.
+    for (const Case& c : cases()) {
+        const auto light = make(c.shape, c.m, c.two_sided);
+        for (const Vec3f& p : c.points) {
+            LightPoint lp;
+            ASSERT_TRUE(light->prepare(p, lp));
+            std::vector<Vec2f> u;
+            test::for_each_stratified(8, 9, [&](Vec2f x) { u.push_back(x); });
+            u.push_back(Vec2f(0.0f));
+            u.push_back(Vec2f(k_one_minus_epsilon));
+            std::vector<LightSample> batch(u.size());
+            const int drawn = light->sample_n(lp, u, LightTable::full, batch);
+            int expected = 0;
+            for (size_t i = 0; i < u.size(); ++i) {
+                LightSample s;
+                if (light->sample(lp, u[i], LightTable::full, s)) {
+                    ++expected;
+                    EXPECT_EQ(batch[i].wi, s.wi) << c.name;
+                    EXPECT_EQ(batch[i].pdf, s.pdf) << c.name;
+                    EXPECT_EQ(batch[i].Li, s.Li) << c.name;
+                    EXPECT_EQ(batch[i].distance, s.distance) << c.name;
+                } else {
+                    EXPECT_EQ(batch[i].pdf, 0.0f) << c.name;
+                }
+            }
+            EXPECT_EQ(drawn, expected) << c.name;
+            EXPECT_GT(drawn, 0) << c.name;
+        }
+    }
+}
+
 // Closed-form form factor of a differential area parallel to an a x b rectangle, above a corner
 // at distance c (Howell's catalogue, C-11).
 double rect_corner_factor(double a, double b, double c) {

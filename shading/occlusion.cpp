@@ -71,7 +71,9 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
         if (args->valid[i] != -1) continue;
         const GeomData& g = *ctx->geoms[RTCHitN_geomID(hit, n, i)];
         RayState& s = ctx->states[RTCRayN_id(ray, n, i)];
-        const unsigned prim = RTCHitN_primID(hit, n, i);
+        // Linear chords answer for their cubic segment: keys, opacity and duplicates go by it.
+        const unsigned hit_prim = RTCHitN_primID(hit, n, i);
+        const unsigned prim = g.segment_of_prim.empty() ? hit_prim : g.segment_of_prim[hit_prim];
         const uint32_t entry_index = g.entry_of_prim[prim];
         const Entry& e = g.entries[entry_index];
         const float t = RTCRayN_tfar(ray, n, i);
@@ -95,8 +97,9 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
             s.transmittance = Color3f(0.0f);
             continue;  // accepted: the query stops
         }
-        // Count each primitive once: curves by primitive, surfaces by entry and distance (a ray
-        // crossing a mesh edge is reported on both triangles at the same t).
+        // Count each primitive once: curves by cubic segment (a ray through the joint of two
+        // chords may hit both), surfaces by entry and distance (a ray crossing a mesh edge is
+        // reported on both triangles at the same t).
         const unsigned element = g.kind == GeomKind::triangles ? entry_index : prim;
         const float t_tolerance = g.is_curves() ? k_infinity : 1e-4f * t + surface_tolerance;
         bool duplicate = false;

@@ -1,10 +1,12 @@
 // Shadow-ray occlusion: one Embree 3 scene of every shadow-casting primitive, queried for the
 // transmittance of segments (single rays or batches). Hair is traced as Embree curves: flat
-// (ray-facing) cubic Bezier ribbons, which occlude like a cylinder of the same diameter from any
-// light, or normal-oriented ribbons when the RIB gave N (Woop et al., "Exploiting Local
-// Orientation Similarity for Efficient Ray Traversal of Hair and Fur", HPG 2014, is the BVH
-// underneath). Surfaces are tessellated triangles with a known chord-error bound, full spheres
-// are exact. Semi-transparent occluders attenuate through an occlusion filter that multiplies
+// (ray-facing) ribbons, which occlude like a cylinder of the same diameter from any light, by
+// default Embree's cubic Bezier ribbons at its finest tessellation (16 quads per segment), or as
+// linear chords of each segment, as many as keep them within a fraction of the fibre radius of
+// the curve (the interpolation bound h^2/8 max|P''|); normal-oriented Bezier ribbons when the
+// RIB gave N (Woop et al., "Exploiting Local Orientation Similarity for Efficient Ray Traversal
+// of Hair and Fur", HPG 2014, is the BVH underneath). Surfaces are tessellated triangles with a
+// known chord-error bound, full spheres are exact. Semi-transparent occluders attenuate through an occlusion filter that multiplies
 // (1 - opacity) once per primitive (Embree may report a primitive twice) and opaque hits stop the
 // traversal. Self-intersection is handled per ray (make_shadow_ray): the origin is offset by a
 // float-rounding term scaled to |p|, hair rays start two fibre radii out and may name the curve
@@ -115,6 +117,58 @@ ShadowRay make_surface_shadow_ray(const Vec3f& p, const Vec3f& wi, float distanc
 /// thread's task (e.g. each bucket task); the queries below set it for themselves regardless.
 void enable_flush_to_zero();
 
+/// How flat (ray-facing) hair segments go into the Embree scene. Normal-oriented segments (with
+/// N) are always cubic Bezier: Embree 3 has no normal-oriented linear curve.
+enum class CurveOccluders {
+    /// RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE: each cubic segment becomes linear_chord_count() chords
+    /// through points of the curve. The only choice that meets chord_tolerance on fibres bent more
+    /// than 16 quads can follow, but measured 0.6x the rays/s of `bezier` on incoherent hair
+    /// rays, 3x the build time and 2x the memory at tolerance 1 (docs/occlusion.md).
+    linear,
+    /// RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE (default): the cubic segments as given. Embree
+    /// intersects a flat Bezier segment as `tessellation rate` ray-facing quads between points of
+    /// the curve, i.e. the chords of `linear`, computed per ray: bezier_rate fixes the rate for
+    /// every segment, 0 chooses it per segment from chord_tolerance (linear_chord_count rounded
+    /// up to a power of two; segments are grouped into one geometry per rate).
+    bezier,
+};
+
+/// Embree's BVH build quality (RTCBuildQuality).
+enum class OcclusionBuildQuality { low, medium, high };
+
+/// Options of OcclusionScene::build. Option "tress" names for the pipeline are proposed in
+/// docs/occlusion.md ("occlusioncurves", "occlusionchordtolerance").
+struct OcclusionBuildOptions {
+    CurveOccluders curves = CurveOccluders::bezier;
+    /// linear and adaptive bezier: the largest distance between a cubic segment and its chords,
+    /// as a fraction of the segment's smallest control radius (a pure number; 0.25 = a quarter
+    /// of the fibre's radius).
+    float chord_tolerance = 0.25f;
+    /// At most this many chords (linear) or quads (adaptive bezier) per cubic segment (1..64).
+    int max_chords = 16;
+    /// bezier: Embree's tessellation rate for every flat segment (1..16: Embree 3.13 uses at most
+    /// 16 quads; its own default, session 2's, is 4), or 0 for a rate per segment from
+    /// chord_tolerance (at most min(max_chords, 16), so a segment bent more than 16 quads can
+    /// follow keeps that error). 16 is the default: on the benchmark groom 0.16% of hair shadow
+    /// rays disagree with chords within 0.1 radius of the curve (rate 4: 3.9%) at the same
+    /// rays/s within noise (rates 4, 8 and 16 are one or two 8-wide SIMD steps).
+    int bezier_rate = 16;
+    OcclusionBuildQuality quality = OcclusionBuildQuality::medium;
+    /// RTC_SCENE_FLAG_COMPACT (smaller BVH, slower traversal) and RTC_SCENE_FLAG_ROBUST
+    /// (watertight traversal, slower).
+    bool compact = false;
+    bool robust = false;
+};
+
+/// The number of chords (1..max_chords) at which the piecewise-linear interpolation of the cubic
+/// Bezier segment `cvs` (4 control points, xyz + radius, render units) at uniform parameters
+/// stays within `tolerance` (render units) of the curve: the interpolation error of a C2 curve is
+/// at most h^2 / 8 max|P''| for chords of parameter length h, and for a cubic Bezier
+/// max|P''| <= 6 max(|P0 - 2 P1 + P2|, |P1 - 2 P2 + P3|), so n = ceil(sqrt(3 M / (4 tolerance)))
+/// with M that maximum (the bound holds for xyz and radius, measured together as a 4-vector).
+/// A non-positive or non-finite tolerance gives max_chords.
+int linear_chord_count(const Vec4f* cvs, float tolerance, int max_chords);
+
 /// Whether a batch comes from one grid toward one light sample (coherent) or not.
 enum class RayCoherence { incoherent, coherent };
 
@@ -130,7 +184,17 @@ class OcclusionScene {
 
     /// Builds one Embree scene (in parallel, on TBB) from the set. Returns nullptr without an
     /// error when the set is empty, and nullptr with *error set (and logged) when Embree fails.
-    static std::unique_ptr<OcclusionScene> build(const OccluderSet& set, std::string* error);
+    static std::unique_ptr<OcclusionScene> build(const OccluderSet& set, std::string* error,
+                                                 const OcclusionBuildOptions& options = {});
+    /// Benchmarks only: while set, every build() uses these options instead of the caller's
+    /// (like Integrator::override_batching; a process-wide switch, set it with no render running).
+    static void override_build_options(std::optional<OcclusionBuildOptions> options);
+
+    /// Bytes Embree allocated for this scene (BVH and geometry buffers), from its device's memory
+    /// monitor.
+    int64_t embree_bytes() const;
+    /// Embree curve primitives (Bezier segments plus linear chords) in the scene.
+    size_t curve_primitive_count() const;
 
     /// Transmittance along the ray: 0 when an opaque occluder is hit, the product of
     /// (1 - opacity) over semi-transparent hits (each primitive counted once), 1 when nothing is

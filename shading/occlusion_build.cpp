@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -22,6 +24,7 @@ using namespace detail;
 namespace {
 
 const stats::Counter s_occ_segments("occlusion/curve segments");
+const stats::Counter s_occ_chords("occlusion/linear curve chords");
 const stats::Counter s_occ_triangles("occlusion/triangles");
 const stats::Counter s_occ_spheres("occlusion/spheres");
 const stats::Counter s_occ_skipped("occlusion/invalid occluder elements skipped");
@@ -31,6 +34,16 @@ const stats::Counter s_occ_build_time("occlusion/BVH build", stats::Kind::time_n
 Color3f sanitize_opacity(Color3f o) {
     for (int c = 0; c < 3; ++c) o[c] = std::isfinite(o[c]) ? std::clamp(o[c], 0.0f, 1.0f) : 1.0f;
     return o;
+}
+
+// Benchmarks' override of every build's options (override_build_options).
+std::mutex s_override_mutex;
+std::optional<OcclusionBuildOptions> s_override;
+
+bool memory_monitor(void* user, ssize_t bytes, bool /*post*/) {
+    static_cast<OcclusionScene::Impl*>(user)->embree_bytes.fetch_add(bytes,
+                                                                   std::memory_order_relaxed);
+    return true;  // never refuse an allocation
 }
 
 void embree_error(void* user, RTCError code, const char* message) {
@@ -143,11 +156,88 @@ void build_spheres(OcclusionScene::Impl& impl, const OccluderSet& set) {
     attach(impl, geom, std::move(data));
 }
 
-void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool oriented) {
+// Point (xyz, radius) of the cubic Bezier segment q at parameter t (Bernstein form).
+Vec4f bezier_point(const Vec4f* q, float t) {
+    const float s = 1.0f - t;
+    return (s * s * s) * q[0] + (3.0f * s * s * t) * q[1] + (3.0f * s * t * t) * q[2] +
+           (t * t * t) * q[3];
+}
+
+// The smallest control radius of a segment (radii non-negative), or the largest when one is 0.
+float segment_radius(const Vec4f* q) {
+    const float r_min = std::min(std::min(q[0].w, q[1].w), std::min(q[2].w, q[3].w));
+    return r_min > 0.0f ? r_min : std::max(std::max(q[0].w, q[1].w), std::max(q[2].w, q[3].w));
+}
+
+// Appends the chords of one flat cubic segment (radii already non-negative) as linear-curve
+// vertices and primitives of segment `segment`.
+void add_chords(const Vec4f* q, uint32_t segment, const OcclusionBuildOptions& options,
+                std::vector<Vec4f>& vertices, std::vector<uint32_t>& indices,
+                std::vector<uint32_t>& segment_of_prim) {
+    const float r_min = segment_radius(q);
+    // A segment of zero width hides nothing: one chord is as good as any.
+    const int n = r_min > 0.0f
+                      ? linear_chord_count(q, options.chord_tolerance * r_min, options.max_chords)
+                      : 1;
+    const uint32_t first = static_cast<uint32_t>(vertices.size());
+    vertices.push_back(q[0]);
+    for (int k = 1; k < n; ++k) {
+        Vec4f p = bezier_point(q, float(k) / float(n));
+        p.w = std::max(p.w, 0.0f);
+        vertices.push_back(p);
+    }
+    vertices.push_back(q[3]);
+    for (int k = 0; k < n; ++k) {
+        indices.push_back(first + static_cast<uint32_t>(k));
+        segment_of_prim.push_back(segment);
+    }
+}
+
+void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<Vec4f>& vertices,
+                           const std::vector<uint32_t>& indices, std::unique_ptr<GeomData> data) {
+    RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
+    auto* v = static_cast<Vec4f*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), vertices.size()));
+    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(uint32_t), indices.size()));
+    if (!v || !idx) {
+        rtcReleaseGeometry(geom);
+        return;
+    }
+    std::memcpy(v, vertices.data(), vertices.size() * sizeof(Vec4f));
+    std::memcpy(idx, indices.data(), indices.size() * sizeof(uint32_t));
+    s_occ_segments.add(static_cast<int64_t>(data->entry_of_prim.size()));
+    s_occ_chords.add(static_cast<int64_t>(indices.size()));
+    if (attach(impl, geom, std::move(data))) impl.curve_prims += indices.size();
+}
+
+// Embree 3.13 intersects a flat Bezier segment as at most this many quads, whatever the rate
+// asked (measured by bisecting a bent fibre's silhouette: rates 16, 32 and 64 give identical
+// edges; tests/shading/occlusion_curves_test.cpp shows a fibre that 16 quads cannot follow).
+constexpr int k_max_bezier_rate = 16;
+
+// Embree's tessellation rate for an adaptive flat Bezier segment: the chord count of the
+// tolerance rounded up to a power of two (so at most 5 geometries hold all flat segments).
+int bezier_rate_class(const Vec4f* q, const OcclusionBuildOptions& options) {
+    const float r = segment_radius(q);
+    const int n = r > 0.0f ? linear_chord_count(q, options.chord_tolerance * r,
+                                                std::min(options.max_chords, k_max_bezier_rate))
+                           : 1;
+    int rate = 1;
+    while (rate < n) rate *= 2;
+    return rate;
+}
+
+// `rate` > 0: only the flat Bezier segments of that rate class, traced at that tessellation rate.
+void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool oriented,
+                  const OcclusionBuildOptions& options, int rate = 0) {
     auto data = std::make_unique<GeomData>();
     data->kind = oriented ? GeomKind::oriented_curves : GeomKind::flat_curves;
+    const bool linear = !oriented && options.curves == CurveOccluders::linear;
     std::vector<Vec4f> cvs;
     std::vector<Vec3f> normals;
+    std::vector<Vec4f> chord_vertices;
+    std::vector<uint32_t> chord_indices;
     bool any_transparent = false;
     for (const OccluderSet::Curves& c : set.curves) {
         const size_t nseg = c.segment_count();
@@ -171,17 +261,27 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
                 new_entry = true;
                 continue;
             }
+            Vec4f q[4];
+            for (int k = 0; k < 4; ++k) {
+                q[k] = c.cvs[4 * s + k];
+                q[k].w = std::abs(q[k].w);
+            }
+            if (rate > 0 && bezier_rate_class(q, options) != rate) {
+                new_entry = true;  // in another rate class's geometry
+                continue;
+            }
             if (new_entry) {
                 data->entries.push_back({c.id, static_cast<uint32_t>(cvs.size() / 4),
                                          c.first_segment + static_cast<uint32_t>(s), 0.0f});
                 new_entry = false;
             }
-            for (int k = 0; k < 4; ++k) {
-                Vec4f p = c.cvs[4 * s + k];
-                p.w = std::abs(p.w);
-                cvs.push_back(p);
-                if (oriented) normals.push_back(c.normals[4 * s + k]);
-            }
+            if (oriented)
+                for (int k = 0; k < 4; ++k) normals.push_back(c.normals[4 * s + k]);
+            if (linear)
+                add_chords(q, static_cast<uint32_t>(data->entry_of_prim.size()), options,
+                           chord_vertices, chord_indices, data->segment_of_prim);
+            // The cubic controls are kept for linear curves too: entries count segments in them.
+            cvs.insert(cvs.end(), q, q + 4);
             data->entry_of_prim.push_back(static_cast<uint32_t>(data->entries.size() - 1));
             data->opacity.push_back(op);
             any_transparent |= !opaque(op);
@@ -189,6 +289,10 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     }
     if (cvs.empty()) return;
     if (!any_transparent) data->opacity.clear();
+    if (linear) {
+        build_linear_geometry(impl, chord_vertices, chord_indices, std::move(data));
+        return;
+    }
     const size_t nseg = cvs.size() / 4;
     RTCGeometry geom =
         rtcNewGeometry(impl.device, oriented ? RTC_GEOMETRY_TYPE_NORMAL_ORIENTED_BEZIER_CURVE
@@ -208,8 +312,12 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     std::memcpy(v, cvs.data(), cvs.size() * sizeof(Vec4f));
     for (size_t s = 0; s < nseg; ++s) idx[s] = static_cast<uint32_t>(4 * s);
     if (oriented) std::memcpy(nv, normals.data(), normals.size() * sizeof(Vec3f));
+    if (!oriented) {
+        const int fixed = std::clamp(options.bezier_rate, 1, k_max_bezier_rate);
+        rtcSetGeometryTessellationRate(geom, float(rate > 0 ? rate : fixed));
+    }
     s_occ_segments.add(static_cast<int64_t>(nseg));
-    attach(impl, geom, std::move(data));
+    if (attach(impl, geom, std::move(data))) impl.curve_prims += nseg;
 }
 
 }  // namespace
@@ -237,9 +345,37 @@ size_t OccluderSet::triangle_count() const {
 OcclusionScene::OcclusionScene() : m_impl(std::make_shared<Impl>()) {}
 OcclusionScene::~OcclusionScene() = default;
 
-std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, std::string* error) {
+int linear_chord_count(const Vec4f* cvs, float tolerance, int max_chords) {
+    max_chords = std::clamp(max_chords, 1, 64);
+    if (!(tolerance > 0.0f) || !std::isfinite(tolerance)) return max_chords;
+    const float m = std::max(glm::length(cvs[0] - 2.0f * cvs[1] + cvs[2]),
+                             glm::length(cvs[1] - 2.0f * cvs[2] + cvs[3]));
+    if (!std::isfinite(m)) return max_chords;
+    // Error of n chords <= (1/n)^2 / 8 * 6 m.
+    const float n = std::ceil(std::sqrt(0.75f * m / tolerance));
+    return n >= float(max_chords) ? max_chords : std::max(1, static_cast<int>(n));
+}
+
+void OcclusionScene::override_build_options(std::optional<OcclusionBuildOptions> options) {
+    std::lock_guard lock(s_override_mutex);
+    s_override = options;
+}
+
+int64_t OcclusionScene::embree_bytes() const {
+    return m_impl->embree_bytes.load(std::memory_order_relaxed);
+}
+
+size_t OcclusionScene::curve_primitive_count() const { return m_impl->curve_prims; }
+
+std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, std::string* error,
+                                                      const OcclusionBuildOptions& requested) {
     if (error) error->clear();
     if (set.empty()) return nullptr;
+    OcclusionBuildOptions options = requested;
+    {
+        std::lock_guard lock(s_override_mutex);
+        if (s_override) options = *s_override;
+    }
     const stats::ScopedTimer timer(s_occ_build_time);
     const FlushToZeroScope ftz;
     std::unique_ptr<OcclusionScene> result(new OcclusionScene());
@@ -259,14 +395,26 @@ std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, st
         return fail(fmt::format("cannot create the Embree device (error {})",
                                 static_cast<int>(rtcGetDeviceError(nullptr))));
     rtcSetDeviceErrorFunction(impl.device, embree_error, &impl);
+    rtcSetDeviceMemoryMonitorFunction(impl.device, memory_monitor, &impl);
     impl.scene = rtcNewScene(impl.device);
     if (!impl.scene) return fail("cannot create the Embree scene");
-    rtcSetSceneBuildQuality(impl.scene, RTC_BUILD_QUALITY_MEDIUM);
-    rtcSetSceneFlags(impl.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
+    if (options.quality == OcclusionBuildQuality::low) quality = RTC_BUILD_QUALITY_LOW;
+    if (options.quality == OcclusionBuildQuality::high) quality = RTC_BUILD_QUALITY_HIGH;
+    rtcSetSceneBuildQuality(impl.scene, quality);
+    int flags = RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION;
+    if (options.compact) flags |= RTC_SCENE_FLAG_COMPACT;
+    if (options.robust) flags |= RTC_SCENE_FLAG_ROBUST;
+    rtcSetSceneFlags(impl.scene, static_cast<RTCSceneFlags>(flags));
     build_triangles(impl, set);
     build_spheres(impl, set);
-    build_curves(impl, set, false);
-    build_curves(impl, set, true);
+    if (options.curves == CurveOccluders::bezier && options.bezier_rate <= 0) {
+        for (int rate = 1; rate <= k_max_bezier_rate; rate *= 2)
+            build_curves(impl, set, false, options, rate);
+    } else {
+        build_curves(impl, set, false, options);
+    }
+    build_curves(impl, set, true, options);
     rtcCommitScene(impl.scene);
     {
         std::lock_guard lock(impl.error_mutex);

@@ -51,6 +51,9 @@ struct GeomData {
     std::vector<Entry> entries;
     std::vector<uint32_t> entry_of_prim;
     std::vector<Color3f> opacity;  // per primitive; empty when every primitive is opaque
+    // Linear curves: the cubic segment (index into entry_of_prim and opacity) of each chord.
+    // Empty for every other geometry, whose Embree primitive is the segment itself.
+    std::vector<uint32_t> segment_of_prim;
     bool is_curves() const {
         return kind == GeomKind::flat_curves || kind == GeomKind::oriented_curves;
     }
@@ -75,6 +78,8 @@ struct OcclusionScene::Impl {
     bool any_triangles = false;  // the surface rule of make_surface_shadow_ray needs the filter
     std::mutex error_mutex;
     std::string first_error;
+    std::atomic<int64_t> embree_bytes{0};  // the device's memory monitor
+    size_t curve_prims = 0;
 
     ~Impl() {
         if (scene) rtcReleaseScene(scene);

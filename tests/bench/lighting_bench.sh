@@ -11,7 +11,8 @@
 #   scene and image there.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-build=${1:-$root/build}
+# Absolute: the render runs from the work folder.
+build=$(cd "${1:-$root/build}" && pwd)
 threads=${2:-0}
 tress=$build/reyes/tress
 strands=${STRANDS:-100000}

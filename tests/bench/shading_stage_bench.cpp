@@ -12,18 +12,22 @@
 //   shading/embree                     the ratio (target <= 1.7), against the faster
 //                                      plain replay
 //   Mrays/s                            shadow rays cast per second of shading
-// The benchmark argument picks the integrator's ray batching: 0 grid (default), 1 one call per
-// vertex, 2 one rtcOccluded1 per ray. Run (about a minute):
+// The first benchmark argument picks the integrator's ray batching: 0 grid (default), 1 one call
+// per vertex, 2 one rtcOccluded1 per ray (those two only with SHADING_BENCH_ALL_BATCHING=1); the
+// second the occlusion scene: 0 the session-2 flat Bezier curves at Embree's fixed rate of 4, 1
+// the default OcclusionBuildOptions (each variant records its own rays). Run:
 //   build-occ/tests/shading_stage_bench --benchmark_repetitions=3
 // SHADING_BENCH_RES overrides the image size (default 200), SHADING_BENCH_SAMPLES the light and
 // BSDF samples per light (default 8 each).
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 
+#include "reyes/output.h"
 #include "reyes/render.h"
 #include "reyes/scene_builder.h"
 #include "reyes/util/diagnostics.h"
@@ -78,22 +82,35 @@ Scene load(bool environment) {
     return scene;
 }
 
+// The occlusion scene's build options (the benchmark's second argument): 0 the session-2 scene
+// (flat Bezier curves at Embree's fixed rate of 4 quads), 1 the default OcclusionBuildOptions.
+OcclusionBuildOptions occluder_options(int variant) {
+    OcclusionBuildOptions o;
+    if (variant == 0) {
+        o.curves = CurveOccluders::bezier;
+        o.bezier_rate = 4;
+    }
+    return o;
+}
+
 struct Bench {
     ShadowRayRecorder recorder;
 };
 
-Bench& bench(bool environment) {
-    static Bench* benches[2] = {nullptr, nullptr};
-    Bench*& b = benches[environment ? 1 : 0];
+Bench& bench(bool environment, int variant) {
+    static Bench* benches[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
+    Bench*& b = benches[environment ? 1 : 0][variant];
     if (b) return *b;
     b = new Bench;
     const Scene scene = load(environment);
     // The recorded render uses the default batching: the rays are the same for every batching.
+    OcclusionScene::override_build_options(occluder_options(variant));
     ShadowRayRecorder::install(&b->recorder);
     RenderSettings rs;
     rs.threads = 1;
     render(scene, rs);
     ShadowRayRecorder::install(nullptr);
+    OcclusionScene::override_build_options(std::nullopt);
     if (!b->recorder.has_scene() || b->recorder.rays().empty()) std::abort();
     return *b;
 }
@@ -108,8 +125,10 @@ double stat_seconds(const std::map<std::string, stats::Value>& snap, const char*
 }
 
 void BM_ShadingStage(benchmark::State& state, bool environment) {
-    Bench& b = bench(environment);
+    const int variant = static_cast<int>(state.range(1));
+    Bench& b = bench(environment, variant);
     const auto batching = static_cast<RayBatching>(state.range(0));
+    state.SetLabel(variant == 0 ? "bezier rate 4 (session 2)" : "default occluders");
     double shading = 0, integrator = 0, rays_time = 0, embree1 = 0, embree1m = 0, query = 0;
     int64_t rays = 0, occluded_plain = 0;
     std::vector<Color3f> results(b.recorder.rays().size());
@@ -118,10 +137,12 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         const Scene scene = load(environment);
         state.ResumeTiming();
         Integrator::override_batching(batching);
+        OcclusionScene::override_build_options(occluder_options(variant));
         stats::reset();
         RenderSettings rs;
         rs.threads = 1;
         render(scene, rs);
+        OcclusionScene::override_build_options(std::nullopt);
         Integrator::override_batching(std::nullopt);
         const auto snap = stats::snapshot();
         shading += stat_seconds(snap, "time/shading");
@@ -155,11 +176,68 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         double(occluded_plain) / std::max<double>(1.0, double(b.recorder.rays().size()));
 }
 
-BENCHMARK_CAPTURE(BM_ShadingStage, environment, true)
-    ->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_ShadingStage, rect, false)
-    ->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+// Grid batching with both occluder variants; SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and
+// per-ray batching (default occluders).
+void stage_args(benchmark::internal::Benchmark* b) {
+    b->ArgNames({"batching", "occluders"});
+    b->Args({0, 0})->Args({0, 1});
+    if (std::getenv("SHADING_BENCH_ALL_BATCHING")) b->Args({1, 1})->Args({2, 1});
+    b->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+}
+
+BENCHMARK_CAPTURE(BM_ShadingStage, environment, true)->Apply(stage_args);
+BENCHMARK_CAPTURE(BM_ShadingStage, rect, false)->Apply(stage_args);
+
+// SHADING_BENCH_IMAGES=dir with SHADING_BENCH_IMAGE_SCENES=a.rib:b.rib renders each scene (its
+// own settings, all threads) with both occluder variants into dir/<name>_bezier4.exr and
+// dir/<name>_default.exr, for `tress compare`, instead of running the benchmarks.
+int render_images(const std::string& dir, const std::string& scenes) {
+    int failures = 0;
+    size_t start = 0;
+    while (start < scenes.size()) {
+        const size_t end = std::min(scenes.find(':', start), scenes.size());
+        const std::filesystem::path rib = scenes.substr(start, end - start);
+        start = end + 1;
+        for (int variant : {0, 1}) {
+            Diagnostics diag;
+            Scene scene;
+            // Relative asset paths in the RIB are relative to its folder.
+            const auto cwd = std::filesystem::current_path();
+            std::filesystem::current_path(std::filesystem::absolute(rib).parent_path());
+            const bool ok = load_scene(rib.filename().string(), {}, diag, scene);
+            if (!ok) {
+                std::filesystem::current_path(cwd);
+                ++failures;
+                break;
+            }
+            OcclusionScene::override_build_options(occluder_options(variant));
+            const Image image = render(scene, RenderSettings{});
+            OcclusionScene::override_build_options(std::nullopt);
+            std::filesystem::current_path(cwd);
+            const std::string out = (std::filesystem::path(dir) /
+                                     (rib.stem().string() +
+                                      (variant == 0 ? "_bezier4.exr" : "_default.exr")))
+                                        .string();
+            if (auto err = write_image(image, out, OutputOptions{})) {
+                std::fprintf(stderr, "%s\n", err->c_str());
+                ++failures;
+            } else {
+                std::printf("%s\n", out.c_str());
+            }
+        }
+    }
+    return failures == 0 ? 0 : 1;
+}
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+    const char* images = std::getenv("SHADING_BENCH_IMAGES");
+    const char* scenes = std::getenv("SHADING_BENCH_IMAGE_SCENES");
+    if (images && scenes) return render_images(images, scenes);
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

@@ -5,6 +5,7 @@
 #include "reyes/util/stats.h"
 #include "shading/hair_sadeghi.h"
 #include "shading/lambert.h"
+#include "shading/mis.h"
 #include "shading/sampler.h"
 
 #include <algorithm>
@@ -27,10 +28,21 @@ const stats::Counter s_black_bsdf("integrator/vertices skipped: black BSDF");
 const stats::Counter s_nonfinite("integrator/non-finite contributions (bugs)");
 const stats::Counter s_time("time/integrator", stats::Kind::time_ns);
 const stats::Counter s_time_rays("time/shadow rays", stats::Kind::time_ns);
+const stats::Counter s_split_light("integrator/mis splits: light samples only");
+const stats::Counter s_split_bsdf("integrator/mis splits: BSDF samples only");
+const stats::Counter s_split_mixed("integrator/mis splits: both, compensated table");
 const stats::Maximum s_max_weight("integrator/max sample weight");
 const stats::Maximum s_max_contribution("integrator/max sample contribution");
 
 constexpr uint64_t k_technique_light = 0, k_technique_bsdf = 1, k_technique_uniform = 2;
+constexpr uint64_t k_technique_pilot_light = 3, k_technique_pilot_bsdf = 4;
+/// The mis pilot (shading/mis.h), per grid and light: at most k_pilot_vertices vertices, evenly
+/// spaced, each with the same number of light and BSDF samples, unshadowed, at least
+/// k_pilot_budget samples in all (2 + 2 per vertex at the least, 16 + 16 at the most). They cost
+/// evaluations only, no shadow rays. A 16-sample pilot (4-vertex hair grids, 2 + 2 each) chose
+/// badly under the studio map (variance 1.75x light sampling's); 64 matches light sampling there.
+constexpr int k_pilot_vertices = 32;
+constexpr int k_pilot_budget = 64;
 
 /// One BSDF evaluation with its per-lobe split (lambert: everything in the diffuse slot).
 struct Evaluated {
@@ -84,6 +96,9 @@ struct Integrator::Work {
     std::vector<ShadowRay> rays;                                 // in pending order
     std::vector<Color3f> transmittance;                          // by ray
     std::vector<VertexRange> vertices;
+    std::vector<MisAllocation> splits;  // by position in the batch's light list
+    std::vector<Vec2f> light_u;             // one vertex's light-sample numbers (sample_n)
+    std::vector<LightSample> light_samples;  // and its samples
     bool want_lobes = false;
     int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0;
     double max_weight = 0.0, max_contribution = 0.0;
@@ -119,7 +134,17 @@ const char* to_string(Strategy s) {
 
 namespace {
 std::atomic<int> s_batching_override{-1};
+std::atomic<bool> s_seed_overridden{false};
+std::atomic<uint64_t> s_seed_override{0};
+std::atomic<bool> s_pilot{true};
 }  // namespace
+
+void Integrator::override_mis_pilot(bool enabled) { s_pilot.store(enabled); }
+
+void Integrator::override_lighting_seed(std::optional<uint64_t> seed) {
+    s_seed_override.store(seed.value_or(0));
+    s_seed_overridden.store(seed.has_value());
+}
 
 void Integrator::override_batching(std::optional<RayBatching> batching) {
     s_batching_override.store(batching ? static_cast<int>(*batching) : -1);
@@ -130,16 +155,98 @@ Integrator::Integrator(const LightList& lights, const OcclusionScene* occlusion,
     : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {
     const int forced = s_batching_override.load();
     if (forced >= 0) m_settings.batching = static_cast<RayBatching>(forced);
+    if (s_seed_overridden.load()) m_settings.seed = s_seed_override.load();
+    m_pilot = s_pilot.load();
+}
+
+namespace {
+
+/// Calls fn with vertex v's BSDF (hair or lambert, the per-vertex tint applied); returns false
+/// (fn not called) for a black BSDF.
+template <typename Fn>
+bool with_bsdf(const LitMaterial& m, const ShadingBatch& b, int v, Fn&& fn) {
+    const Color3f tint = b.tint ? b.tint[v] : Color3f(1.0f);
+    if (m.kind == LitMaterial::Kind::hair) {
+        HairParams params = b.hair ? b.hair[v] : m.hair;
+        params.color_tt *= tint;
+        params.color_trt *= tint;
+        const SadeghiHair hair(params, b.T[v], b.wo[v]);
+        if (hair.is_black()) return false;
+        fn(hair);
+    } else {
+        const Lambert lambert(b.N[v], b.wo[v], m.albedo * tint);
+        if (lambert.is_black()) return false;
+        fn(lambert);
+    }
+    return true;
+}
+
+/// Pilot samples of one vertex and light into `allocator` (shading/mis.h): `samples` light
+/// samples on the full table and as many BSDF samples, each with all three densities.
+template <typename Bsdf>
+void pilot_vertex(const Bsdf& bsdf, const Light& light, const LightPoint& lp, uint64_t seed,
+                  uint64_t id, uint64_t j, MisAllocator& allocator, int samples) {
+    const uint64_t light_seed = sample_stream(seed, id, j, k_technique_pilot_light);
+    const uint64_t bsdf_seed = sample_stream(seed, id, j, k_technique_pilot_bsdf);
+    for (int i = 0; i < samples; ++i) {
+        LightSample ls;
+        if (light.sample(lp, sobol_2d(uint32_t(i), light_seed), LightTable::full, ls) &&
+            ls.pdf > 0.0f) {
+            const Evaluated e = evaluate(bsdf, ls.wi);
+            const float g = luminance(e.f * ls.Li) * e.cos_term;
+            allocator.add(g, ls.pdf, light.pdf(lp, ls.wi, LightTable::mis_compensated), e.pdf);
+        } else {
+            allocator.add(0.0f, 0.0f, 0.0f, 0.0f);
+        }
+        const BsdfSample bs = bsdf.sample(sobol_2d(uint32_t(i), bsdf_seed));
+        LightHit hit;
+        if (bs.pdf > 0.0f && bs.cos_term > 0.0f &&
+            light.eval(lp, bs.wi, LightTable::full, hit)) {
+            const float g = luminance(bs.f * hit.Le) * bs.cos_term;
+            allocator.add(g, hit.pdf, light.pdf(lp, bs.wi, LightTable::mis_compensated), bs.pdf);
+        } else {
+            allocator.add(0.0f, 0.0f, 0.0f, 0.0f);
+        }
+    }
+}
+
+}  // namespace
+
+void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b, Work& w) const {
+    const int nL = m_settings.samples_override > 0 ? m_settings.samples_override : b.light_samples;
+    const int nB = m_settings.samples_override > 0 ? m_settings.samples_override : b.bsdf_samples;
+    w.splits.assign(b.lights.size(),
+                    {nL, nB, m_settings.strategy == Strategy::mis && nB > 0 && nL > 0
+                                 ? LightTable::mis_compensated
+                                 : LightTable::full});
+    if (m_settings.strategy != Strategy::mis || !m_pilot || b.count == 0) return;
+    const int pilots = std::min(b.count, k_pilot_vertices);
+    const int per_vertex = std::clamp((k_pilot_budget + 2 * pilots - 1) / (2 * pilots), 2, 16);
+    for (size_t li = 0; li < b.lights.size(); ++li) {
+        const int j = b.lights[li];
+        const Light& light = m_lights.light(j);
+        MisAllocator allocator(nL, nB);
+        for (int k = 0; k < pilots; ++k) {
+            // Evenly spaced, the first and the last vertex included.
+            const int v = pilots == 1 ? 0 : int((int64_t(k) * (b.count - 1)) / (pilots - 1));
+            LightPoint lp;
+            if (!light.prepare(b.P[v], lp)) continue;
+            with_bsdf(m, b, v, [&](const auto& bsdf) {
+                pilot_vertex(bsdf, light, lp, m_settings.seed, b.id[v], uint64_t(j), allocator,
+                             per_vertex);
+            });
+        }
+        const MisAllocation a = allocator.best();
+        w.splits[li] = a;
+        (a.bsdf_samples == 0 ? s_split_light : a.light_samples == 0 ? s_split_bsdf : s_split_mixed)
+            .add(1);
+    }
 }
 
 template <typename Bsdf>
 void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, Work& w) const {
     const Strategy strategy = m_settings.strategy;
-    const int nL = m_settings.samples_override > 0 ? m_settings.samples_override : b.light_samples;
-    const int nB = m_settings.samples_override > 0 ? m_settings.samples_override : b.bsdf_samples;
     const Vec3f p = b.P[v];
-    const LightTable table =
-        strategy == Strategy::mis ? LightTable::mis_compensated : LightTable::full;
     VertexRange& range = w.vertices[v];
     const size_t first_ray = w.rays.size();
     auto shadow_ray = [&](const Vec3f& wi, float distance) {
@@ -149,8 +256,13 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
             return make_surface_shadow_ray(p, wi, distance, surface_normal(bsdf));
     };
 
-    for (const int j : b.lights) {
+    for (size_t li = 0; li < b.lights.size(); ++li) {
+        const int j = b.lights[li];
         const Light& light = m_lights.light(j);
+        // mis: the split the grid's pilot chose for this light (shading/mis.h).
+        const MisAllocation& split = w.splits[li];
+        const int nL = split.light_samples, nB = split.bsdf_samples;
+        const LightTable table = strategy == Strategy::mis ? split.table : LightTable::full;
         LightPoint lp;
         if (!light.prepare(p, lp)) {
             ++w.unreachable;
@@ -182,10 +294,15 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
             const uint64_t seed =
                 sample_stream(m_settings.seed, b.id[v], uint64_t(j), k_technique_light);
             range.light_samples += uint32_t(n);
+            // All n drawn at once: an environment map keeps their memory fetches in flight
+            // together (Light::sample_n; the samples are those of sample(), bit for bit).
+            w.light_u.resize(size_t(n));
+            w.light_samples.resize(size_t(n));
+            for (int i = 0; i < n; ++i) w.light_u[size_t(i)] = sobol_2d(uint32_t(i), seed);
+            light.sample_n(lp, w.light_u, table, w.light_samples);
             for (int i = 0; i < n; ++i) {
-                LightSample ls;
-                if (!light.sample(lp, sobol_2d(uint32_t(i), seed), table, ls) || !(ls.pdf > 0.0f) ||
-                    is_black(ls.Li)) {
+                const LightSample& ls = w.light_samples[size_t(i)];
+                if (!(ls.pdf > 0.0f) || is_black(ls.Li)) {
                     ++w.zero;
                     continue;
                 }
@@ -273,24 +390,14 @@ void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLay
     for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
     w.reset(b.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
 
+    // mis: split each light's budget from a pilot; every strategy: the per-light sample counts.
+    choose_splits(m, b, w);
     // Sample every vertex; trace per vertex or, by default, the whole batch at once.
     for (int v = 0; v < b.count; ++v) {
         VertexRange& range = w.vertices[v];
         range.first = static_cast<uint32_t>(w.pending.size());
         const size_t first_ray = w.rays.size();
-        const Color3f tint = b.tint ? b.tint[v] : Color3f(1.0f);
-        if (m.kind == LitMaterial::Kind::hair) {
-            HairParams params = b.hair ? b.hair[v] : m.hair;
-            params.color_tt *= tint;
-            params.color_trt *= tint;
-            const SadeghiHair hair(params, b.T[v], b.wo[v]);
-            range.black = hair.is_black();
-            if (!range.black) sample_vertex(hair, b, v, w);
-        } else {
-            const Lambert lambert(b.N[v], b.wo[v], m.albedo * tint);
-            range.black = lambert.is_black();
-            if (!range.black) sample_vertex(lambert, b, v, w);
-        }
+        range.black = !with_bsdf(m, b, v, [&](const auto& bsdf) { sample_vertex(bsdf, b, v, w); });
         w.black += range.black;
         range.end = static_cast<uint32_t>(w.pending.size());
         if (m_settings.batching != RayBatching::grid) trace(w, first_ray);

@@ -1,7 +1,10 @@
 // Direct lighting of a whole grid: for every vertex, every light that can reach it, by one of four
 // strategies behind one switch:
 //   mis      light samples and BSDF (ISHair / cosine) samples combined with the power heuristic
-//            (Veach 1997, ch. 9), the MIS-compensated environment table (Karlik et al. 2019);
+//            (Veach 1997, ch. 9); per grid and light, a pilot without shadow rays splits the
+//            n_L + n_B samples (light only, equal, BSDF only) and picks the environment table
+//            (MIS-compensated, Karlik et al. 2019, or full) by the smallest estimated second
+//            moment (shading/mis.h);
 //   light    light samples only, the full environment table;
 //   bsdf     BSDF samples only; lights are found by intersecting them (environment by lookup);
 //   uniform  stratified uniform sphere sampling, the ISHair paper's baseline and our reference.
@@ -90,6 +93,15 @@ public:
     /// Benchmarks only: every Integrator constructed from now on uses `batching` instead of its
     /// settings' (nullopt: the settings again). A process-wide switch; not for renders in flight.
     static void override_batching(std::optional<RayBatching> batching);
+    /// Tests only: every Integrator constructed from now on seeds its sample streams with `seed`
+    /// instead of its settings' (nullopt: the settings again), so that renders can vary the
+    /// lighting samples while the hider's pixel samples (also seeded by Options::seed) stay put.
+    /// A process-wide switch, like override_batching.
+    static void override_lighting_seed(std::optional<uint64_t> seed);
+    /// Tests and benchmarks only: false makes every Integrator constructed from now on use the
+    /// scene's split (n_L light + n_B BSDF samples, compensated table) under mis, i.e. session 2's
+    /// estimator, for before/after comparisons in one process. Process-wide; default true.
+    static void override_mis_pilot(bool enabled);
 
     Strategy strategy() const { return m_settings.strategy; }
     /// Writes Ci (outgoing radiance towards wo) for every vertex, and the AOVs of `layout` into
@@ -99,6 +111,9 @@ public:
 
 private:
     struct Work;
+    /// Each light's split of the sample budget into work.splits: the scene's (n_L, n_B), or for
+    /// mis the split its pilot chooses (shading/mis.h).
+    void choose_splits(const LitMaterial& material, const ShadingBatch& batch, Work& work) const;
     /// Draws vertex v's samples into work (contributions, and their shadow rays).
     template <typename Bsdf>
     void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, Work& work) const;
@@ -108,6 +123,7 @@ private:
     const LightList& m_lights;
     const OcclusionScene* m_occlusion;
     IntegratorSettings m_settings;
+    bool m_pilot = true;
 };
 
 }  // namespace tress

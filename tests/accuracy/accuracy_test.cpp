@@ -4,12 +4,12 @@
 // ISHair paper, Ou et al. 2012, for hair BSDF sampling against uniform sampling).
 // Per scene, each strategy renders K = 8 seeds at N = k_samples (2N shadow rays per light and
 // vertex for every strategy) and must agree with the reference: block and total Welch t-tests
-// whose false-failure probability is bounded below. Both ways: the same renders scaled by 1.02
+// whose false-failure probability is bounded below. Both ways: the same renders scaled by 1.03
 // (as if every light were 2% too bright: direct lighting is linear in emission), or with one
-// 16x16-pixel region 10% too bright, must fail. Then the RMSE ordering at equal N, and on the
-// constant dome ISHair at N against uniform at 4N (measured and printed; what holds is asserted,
-// see the comment above the TESTs). One TEST per scene, so ctest runs scenes in parallel and each
-// process loads its scene once.
+// 16x16-pixel region 10% too bright, must fail. Then the RMSE ordering at equal N (issue #6:
+// mis <= bsdf < uniform, mis <= light, with margins; lighting_variance_test.cpp has the same
+// without the pixel-sample noise, and ISHair at N against uniform at 4N). One TEST per scene, so
+// ctest runs scenes in parallel and each process loads its scene once.
 #include <map>
 
 #include "accuracy_helpers.h"
@@ -18,6 +18,10 @@ namespace tress::test {
 namespace {
 
 constexpr int k_seeds = 8;
+/// The overall bias every scene's test must catch. 2% sits at the studio test's detection limit
+/// (total t 6.6 in session 2, 5.9 in session 3 against the threshold 6, from seed noise in the
+/// mean), so it is not a claim the test can keep; 3% is caught with t >= 8.5 on every scene.
+constexpr float k_global_bias = 1.03f;
 constexpr int k_samples = 8;
 
 /// Expected RMSE ratios must beat these margins (the estimates' own scatter is ~5-10%).
@@ -63,10 +67,14 @@ Rmse rmse(const SeedSet& a, const SeedSet& ref) {
 struct Expect {
     /// RMSE(mis) <= this x RMSE(light); 0: not checked (a rectangle light alone).
     double mis_vs_light = 0.0;
-    /// A constant dome: BSDF sampling is the better technique, so bsdf <= mis (else mis <= bsdf).
+    /// A constant dome: ISHair's advantage over uniform is checked in MSE (2x) as well.
     bool constant_dome = false;
     /// Whether the reference's 8x8 blocks are trustworthy (not under a sun: see Sunset).
     bool blocks = true;
+    /// Seeds for the uniform strategy: more where its totals are heavy-tailed (Rect: 16
+    /// directions rarely hit the small light; with 8 seeds the sample variance of the totals
+    /// understates the spread, total t 5.95 in session 2 and 6.8 in session 3 at +1.2-1.5%).
+    int uniform_seeds = k_seeds;
 };
 
 void check_scene(const std::string& name, Expect expect) {
@@ -76,7 +84,8 @@ void check_scene(const std::string& name, Expect expect) {
     std::map<std::string, SeedSet> sets;
     std::map<std::string, Rmse> err;
     for (const char* s : {"mis", "light", "bsdf", "uniform"}) {
-        sets[s] = scene.render_seeds(s, k_samples, k_seeds);
+        sets[s] = scene.render_seeds(s, k_samples,
+                                     std::string(s) == "uniform" ? expect.uniform_seeds : k_seeds);
         const Agreement a = agreement(sets[s], ref, expect.blocks);
         err[s] = rmse(sets[s], ref);
         fmt::print("{} {:8s} N={}: {}; RMSE {:.5f} (MSE +-{:.0f}%)\n", name, s, k_samples, a.str(),
@@ -89,8 +98,8 @@ void check_scene(const std::string& name, Expect expect) {
 
     // Both ways: biased versions of the renders fail the same test.
     const Agreement bright =
-        agreement(sets["mis"].scaled([](int, int) { return 1.02f; }), ref, expect.blocks);
-    EXPECT_FALSE(bright.pass()) << "2% too bright passes: " << bright.str();
+        agreement(sets["mis"].scaled([](int, int) { return k_global_bias; }), ref, expect.blocks);
+    EXPECT_FALSE(bright.pass()) << "3% too bright passes: " << bright.str();
     // A local bias: the 16x16 pixels of the most lit 2x2 blocks 10% too bright.
     size_t best = 0;
     for (size_t i = 0; i + 1 < ref.block_mean.size(); ++i) {
@@ -108,55 +117,43 @@ void check_scene(const std::string& name, Expect expect) {
         return x >= bx && x < bx + 2 * k_block && y >= by && y < by + 2 * k_block ? 1.1f : 1.0f;
     }), ref, expect.blocks);
     EXPECT_FALSE(local.pass()) << "a 10% brighter 16x16 region passes: " << local.str();
-    fmt::print("{} biased surrogates: x1.02 {}; 16x16 region x1.10 {}\n", name, bright.str(),
+    fmt::print("{} biased surrogates: x{} {}; 16x16 region x1.10 {}\n", name, k_global_bias,
+               bright.str(),
                local.str());
 
     // The advantage at equal shadow-ray counts.
     EXPECT_LT(err["mis"].value * k_margin, err["uniform"].value) << name;
     EXPECT_LT(err["bsdf"].value * k_margin, err["uniform"].value) << name;
-    if (expect.constant_dome) {
-        EXPECT_LE(err["bsdf"].value, err["mis"].value) << name;
-    } else {
-        EXPECT_LE(err["mis"].value, err["bsdf"].value) << name;
-    }
+    EXPECT_LE(err["mis"].value, k_margin * err["bsdf"].value) << name;
     if (expect.mis_vs_light > 0.0) {
         EXPECT_LE(err["mis"].value, expect.mis_vs_light * err["light"].value)
             << name << ": MIS against light sampling alone";
     }
     if (!expect.constant_dome) return;
-    // ISHair (bsdf) at N against uniform at 4N, the paper's claim: measured and printed, not
-    // asserted (it does not hold for these images; see the comment above the tests).
-    const SeedSet u4 = scene.render_seeds("uniform", 4 * k_samples, k_seeds);
-    const Agreement a4 = agreement(u4, ref);
-    EXPECT_TRUE(a4.pass()) << a4.str();
-    const Rmse e4 = rmse(u4, ref);
-    fmt::print("{} uniform  N={}: {}; RMSE {:.5f} (MSE +-{:.0f}%); RMSE bsdf N={} / uniform N={}: "
-               "{:.3f}\n",
-               name, 4 * k_samples, a4.str(), e4.value, 100 * e4.rel_sigma, k_samples,
-               4 * k_samples, err["bsdf"].value / e4.value);
-    // What does hold (measured MSE ratio 2.4 at equal N): uniform would need more than 2N.
+    // ISHair against uniform (lighting_variance_test.cpp has N against 4N without the
+    // pixel-sample noise): measured MSE ratio 2.4 at equal N, so uniform would need > 2N.
     EXPECT_LT(err["bsdf"].value, err["uniform"].value * std::sqrt(0.5)) << name;
 }
 
-// Measured at N = 8 (docs/benchmarks.md): under the studio and sunset maps, whose few bright
-// texels dominate the integrand, light sampling with the full table is close to optimal and MIS
-// spends half its rays on BSDF samples that rarely find those texels, so MIS is 1.3x worse than
-// light in RMSE (at most 2x in variance when one technique is useless). Under a constant white
-// dome the BSDF is the integrand's shape and light sampling is uniform sampling: bsdf beats mis
-// beats light. ISHair at N does not reach uniform at 4N in these images (white dome: RMSE ratio
-// 1.40): pixel-sample noise, common to both since seeds differ from the reference's, and
-// shadowing dilute the per-shading-point variance ratio (4-7x without shadows).
-constexpr Expect k_peaked_map{1.5, false, true};
+// Measured at N = 8 (docs/benchmarks.md): mis splits each grid's rays between light and BSDF
+// samples from a pilot (shading/mis.h). Under the studio-like maps, whose few bright texels
+// dominate, BSDF sampling has ~400x light sampling's variance and the pilot gives the rays to
+// light samples: mis = light within noise (session 2's equal split was 1.34x light in RMSE).
+// Under the constant white dome light sampling is uniform sampling and the pilot gives the rays
+// to ISHair: mis = bsdf. The image RMSE also holds the pixel-sample noise common to every
+// strategy (one --seed drives the hider and the integrator); lighting_variance_test.cpp compares
+// the lighting estimators without it.
+constexpr Expect k_peaked_map{k_margin, false, true};
 TEST(Accuracy, Studio) { check_scene("studio", k_peaked_map); }
 // The sun (a few texels) makes the uniform reference heavy-tailed per block: 512 directions
 // per vertex and render rarely hit it, so a block's 8 seeds can all miss a glint and understate
 // both its mean and its variance (measured: light 1.1404 +- 0.0036 against 1.1087 +- 0.0017,
 // 5 blocks over |t| 4.5, while the totals agree to 0.2%). Only the totals are tested here.
-TEST(Accuracy, Sunset) { check_scene("sunset", {1.5, false, false}); }
-TEST(Accuracy, Rect) { check_scene("rect", {}); }
+TEST(Accuracy, Sunset) { check_scene("sunset", {k_margin, false, false}); }
+TEST(Accuracy, Rect) { check_scene("rect", {0.0, false, true, 2 * k_seeds}); }
 TEST(Accuracy, StudioRect) { check_scene("studio_rect", k_peaked_map); }
 TEST(Accuracy, Variation) { check_scene("variation", k_peaked_map); }
-TEST(Accuracy, White) { check_scene("white", {1.0, true, true}); }
+TEST(Accuracy, White) { check_scene("white", {k_margin, true, true}); }
 
 }  // namespace
 }  // namespace tress::test

@@ -29,7 +29,7 @@ struct RenderArgs {
     std::string res, crop;
     int pixel_samples = 0;
     float shading_rate = 0.0f;
-    int64_t seed = -1;
+    int64_t seed = -1, pixel_seed = -1;
     bool stats = false, strict = false;
     std::optional<bool> progress;
     std::vector<std::string> aovs;
@@ -105,6 +105,7 @@ int run_render(const RenderArgs& a) {
     o.pixel_samples = a.pixel_samples;
     o.shading_rate = a.shading_rate;
     if (a.seed >= 0) o.seed_set = true, o.seed = static_cast<uint64_t>(a.seed);
+    if (a.pixel_seed >= 0) o.pixel_seed = static_cast<uint64_t>(a.pixel_seed);
     o.strategy = a.strategy;
     o.light_samples = a.light_samples;
     o.aovs = a.aovs;
@@ -214,6 +215,10 @@ void add_render_command(CLI::App& app, int* exit_code) {
     cmd->add_option("--pixel-samples", args->pixel_samples, "N x N samples per pixel")->check(CLI::PositiveNumber);
     cmd->add_option("--shading-rate", args->shading_rate, "Micropolygon area in pixels")->check(CLI::PositiveNumber);
     cmd->add_option("--seed", args->seed, "Seed of every random sequence")->check(CLI::NonNegativeNumber);
+    cmd->add_option("--pixel-seed", args->pixel_seed,
+                    "Seed of the pixel-sample positions alone (default: --seed); with it, --seed "
+                    "varies only the lighting samples")
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--aov", args->aovs, "AOV to add as EXR channels (P, N, tangent, u, v, depth, gridid, Cs...)");
     cmd->add_option("--strategy", args->strategy, "Direct lighting: mis, light, bsdf or uniform")
         ->check(CLI::Validator(

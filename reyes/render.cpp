@@ -281,7 +281,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     HiderSettings hs;
     hs.samples_x = std::max(1, options.pixel_samples_x);
     hs.samples_y = std::max(1, options.pixel_samples_y);
-    hs.seed = options.seed;
+    hs.seed = options.pixel_seed.value_or(options.seed);
     hs.aov_floats = sctx.aov_floats;
     hs.near_clip = camera.near_clip();
     hs.far_clip = camera.far_clip();

@@ -9,6 +9,7 @@
 #include "reyes/primitive.h"
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct RenderOptions {
     int grid_size = 256;                           ///< Option "limits" "gridsize"
     int max_eye_splits = 10;                       ///< Option "limits" "eyesplits"
     uint64_t seed = 0;                             ///< Option "tress" "int seed" / --seed
+    /// Seed of the hider's pixel-sample positions (Option "tress" "int pixelseed" /
+    /// --pixel-seed); unset: `seed`, which otherwise drives only the lighting samples then.
+    std::optional<uint64_t> pixel_seed;
     std::string strategy = "mis";                  ///< Option "tress" "string strategy"
     int light_samples_override = 0;                ///< --light-samples (0: the attributes')
     std::vector<std::string> aovs;                 ///< AOV names requested (--aov, DisplayChannel)

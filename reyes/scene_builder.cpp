@@ -275,6 +275,7 @@ bool SceneBuilder::handle_option(const rib::Request& r) {
                     opt.strategy = value;
             }
             if (auto s = r.params.get_int("seed")) opt.seed = static_cast<uint64_t>(*s);
+            if (auto s = r.params.get_int("pixelseed")) opt.pixel_seed = static_cast<uint64_t>(*s);
         } else if (name == "searchpath") {
             for (const rib::Param& p : r.params.all()) p.used = true;  // the reader uses them
         } else {
@@ -491,6 +492,7 @@ void SceneBuilder::finish() {
     if (o.crop_set) std::copy(o.crop, o.crop + 4, cam.crop);
     if (o.pixel_samples > 0) opt.pixel_samples_x = opt.pixel_samples_y = o.pixel_samples;
     if (o.seed_set) opt.seed = o.seed;
+    if (o.pixel_seed) opt.pixel_seed = o.pixel_seed;
     if (!o.strategy.empty()) opt.strategy = o.strategy;
     if (o.light_samples > 0) opt.light_samples_override = o.light_samples;
     for (const std::string& a : o.aovs) opt.aovs.push_back(a);

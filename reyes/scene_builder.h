@@ -12,6 +12,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct SceneOverrides {
     float shading_rate = 0.0f;            ///< --shading-rate
     bool seed_set = false;
     uint64_t seed = 0;                    ///< --seed
+    std::optional<uint64_t> pixel_seed;   ///< --pixel-seed
     std::string strategy;                 ///< --strategy
     int light_samples = 0;                ///< --light-samples
     std::vector<std::string> aovs;        ///< --aov

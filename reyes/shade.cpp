@@ -138,23 +138,6 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
         out.zmin = std::min(out.zmin, out.raster[k].z);
     }
     compute_band_bounds(out);
-    // Band bounds; `x < min` style updates ignore NaN (a micropolygon with a NaN vertex is never
-    // sampled, and it must not hide its finite neighbours).
-    const int rows = std::max(grid.nv - 1, 0);
-    out.band_bounds.assign(size_t(rows + ShadedGrid::k_band_rows - 1) / ShadedGrid::k_band_rows,
-                           Bounds2f());
-    for (size_t b = 0; b < out.band_bounds.size(); ++b) {
-        Bounds2f& bb = out.band_bounds[b];
-        const int j0 = static_cast<int>(b) * ShadedGrid::k_band_rows;
-        const int j1 = std::min(j0 + ShadedGrid::k_band_rows, grid.nv - 1);
-        for (int k = j0 * grid.nu; k < (j1 + 1) * grid.nu; ++k) {
-            const Vec3f& r = out.raster[k];
-            if (r.x < bb.min.x) bb.min.x = r.x;
-            if (r.x > bb.max.x) bb.max.x = r.x;
-            if (r.y < bb.min.y) bb.min.y = r.y;
-            if (r.y > bb.max.y) bb.max.y = r.y;
-        }
-    }
 
     const Material& material = *grid.attributes->material;
     switch (material.kind) {

@@ -5,6 +5,7 @@
 // per-light AOVs, each sum to the beauty on covered pixels up to float rounding; and the lit image
 // is bitwise the same for 1 and 2 threads.
 #include <cstring>
+#include <optional>
 
 #include "integration_helpers.h"
 
@@ -137,6 +138,37 @@ TEST(Determinism, OneAndTwoThreadsGiveBitwiseIdenticalLitImages) {
             << s;
         EXPECT_GT(channel_sum(a, 0), 1.0) << "the scene is lit";
     }
+}
+
+TEST(Determinism, PixelSeedFixesThePixelSamplesAndSeedOnlyTheLighting) {
+    const std::string lit = hair_scene(studio_dome(), 32, 20, 4);
+    // The same geometry under Surface "constant": only pixel-sample positions can change it.
+    std::string flat = lit;
+    for (const char* m : {"Surface \"matte\" \"Kd\" [0.7]", "Bxdf \"hair\" \"h\""}) {
+        const size_t at = flat.find(m);
+        ASSERT_NE(at, std::string::npos) << m;
+        const size_t end = flat.find('\n', at);
+        flat.replace(at, end - at, "Surface \"constant\"");
+    }
+    auto overrides = [](uint64_t seed, std::optional<uint64_t> pixel_seed) {
+        SceneOverrides o;
+        o.seed_set = true;
+        o.seed = seed;
+        o.pixel_seed = pixel_seed;
+        return o;
+    };
+    auto same = [](const Image& a, const Image& b) {
+        return a.pixels.size() == b.pixels.size() &&
+               std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)) == 0;
+    };
+    // A fixed pixel seed: the seed changes the lit image, not the unlit one.
+    EXPECT_TRUE(same(render_rib(flat, 1, overrides(1, 9)), render_rib(flat, 1, overrides(2, 9))));
+    EXPECT_FALSE(same(render_rib(lit, 1, overrides(1, 9)), render_rib(lit, 1, overrides(2, 9))));
+    // Without it the seed moves the pixel samples too; a pixel seed equal to the seed is the
+    // default; another pixel seed moves them.
+    EXPECT_FALSE(same(render_rib(flat, 1, overrides(1, {})), render_rib(flat, 1, overrides(2, {}))));
+    EXPECT_TRUE(same(render_rib(lit, 1, overrides(3, {})), render_rib(lit, 1, overrides(3, 3))));
+    EXPECT_FALSE(same(render_rib(flat, 1, overrides(3, 3)), render_rib(flat, 1, overrides(3, 4))));
 }
 
 }  // namespace

@@ -134,17 +134,10 @@ const char* to_string(Strategy s) {
 
 namespace {
 std::atomic<int> s_batching_override{-1};
-std::atomic<bool> s_seed_overridden{false};
-std::atomic<uint64_t> s_seed_override{0};
 std::atomic<bool> s_pilot{true};
 }  // namespace
 
 void Integrator::override_mis_pilot(bool enabled) { s_pilot.store(enabled); }
-
-void Integrator::override_lighting_seed(std::optional<uint64_t> seed) {
-    s_seed_override.store(seed.value_or(0));
-    s_seed_overridden.store(seed.has_value());
-}
 
 void Integrator::override_batching(std::optional<RayBatching> batching) {
     s_batching_override.store(batching ? static_cast<int>(*batching) : -1);
@@ -155,7 +148,6 @@ Integrator::Integrator(const LightList& lights, const OcclusionScene* occlusion,
     : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {
     const int forced = s_batching_override.load();
     if (forced >= 0) m_settings.batching = static_cast<RayBatching>(forced);
-    if (s_seed_overridden.load()) m_settings.seed = s_seed_override.load();
     m_pilot = s_pilot.load();
 }
 

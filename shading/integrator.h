@@ -93,11 +93,6 @@ public:
     /// Benchmarks only: every Integrator constructed from now on uses `batching` instead of its
     /// settings' (nullopt: the settings again). A process-wide switch; not for renders in flight.
     static void override_batching(std::optional<RayBatching> batching);
-    /// Tests only: every Integrator constructed from now on seeds its sample streams with `seed`
-    /// instead of its settings' (nullopt: the settings again), so that renders can vary the
-    /// lighting samples while the hider's pixel samples (also seeded by Options::seed) stay put.
-    /// A process-wide switch, like override_batching.
-    static void override_lighting_seed(std::optional<uint64_t> seed);
     /// Tests and benchmarks only: false makes every Integrator constructed from now on use the
     /// scene's split (n_L light + n_B BSDF samples, compensated table) under mis, i.e. session 2's
     /// estimator, for before/after comparisons in one process. Process-wide; default true.

@@ -269,19 +269,18 @@ public:
         for (int i = 0; i < k; ++i) s.add(render_one(strategy, samples, uint64_t(1 + i)));
         return s;
     }
-    /// k renders that share the hider's pixel samples (seed `hider_seed`, pixel_samples^2 per
-    /// pixel) and differ only in the integrator's samples (Integrator::override_lighting_seed):
+    /// k renders that share the hider's pixel samples (Options::pixel_seed `hider_seed`,
+    /// pixel_samples^2 per pixel) and differ only in the integrator's samples (Options::seed):
     /// their spread is the lighting estimator's alone, pixel-sample noise excluded.
     SeedSet render_lighting(const std::string& strategy, int samples, uint64_t hider_seed, int k,
                             int pixel_samples) {
         const int px = m_scene.options.pixel_samples_x, py = m_scene.options.pixel_samples_y;
         m_scene.options.pixel_samples_x = m_scene.options.pixel_samples_y = pixel_samples;
+        m_scene.options.pixel_seed = hider_seed;
         SeedSet s;
-        for (int i = 0; i < k; ++i) {
-            Integrator::override_lighting_seed(hash_combine({hider_seed, uint64_t(i), 0x11ull}));
-            s.add(render_one(strategy, samples, hider_seed));
-        }
-        Integrator::override_lighting_seed(std::nullopt);
+        for (int i = 0; i < k; ++i)
+            s.add(render_one(strategy, samples, hash_combine({hider_seed, uint64_t(i), 0x11ull})));
+        m_scene.options.pixel_seed.reset();
         m_scene.options.pixel_samples_x = px, m_scene.options.pixel_samples_y = py;
         return s;
     }

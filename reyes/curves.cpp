@@ -1,5 +1,6 @@
 #include "reyes/curves.h"
 
+#include "reyes/util/check.h"
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
 #include "shading/occlusion.h"
@@ -324,8 +325,12 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
 
 CurvesPrimitive::CurvesPrimitive(std::shared_ptr<const Attributes> attributes, uint64_t id,
                                  std::shared_ptr<const CurveData> data, int first_curve,
-                                 int end_curve)
-    : Primitive(std::move(attributes), id), m_data(std::move(data)), m_first(first_curve), m_end(end_curve) {}
+                                 int end_curve, const CurvesPrimitive* root)
+    : Primitive(std::move(attributes), id),
+      m_data(std::move(data)),
+      m_first(first_curve),
+      m_end(end_curve),
+      m_root(root) {}
 
 Bounds3f CurvesPrimitive::bound() const {
     Bounds3f b;
@@ -347,57 +352,92 @@ std::shared_ptr<const T> borrow(const std::shared_ptr<const T>& p) {
 // curve's request index, whatever the stored order and however the curve was split to reach it.
 std::unique_ptr<Primitive> make_segment(const Primitive& parent,
                                         const std::shared_ptr<const CurveData>& data, int curve,
-                                        int s) {
+                                        int s, const CurvesPrimitive* root) {
     const uint64_t seg_id =
         hash_combine({parent.id(), uint64_t(data->source_curve(curve)), uint64_t(s)});
     return std::make_unique<CurveSegment>(borrow(parent.shared_attributes()), seg_id, borrow(data),
                                           curve, data->first_segment(curve) + s, 0.0f, 1.0f,
-                                          parent.id());
+                                          parent.id(), root);
 }
 
 // Splits local segments [first, end) (at least two) of a curve into two halves.
 void split_span(const Primitive& parent, const std::shared_ptr<const CurveData>& data, int curve,
-                int first, int end, std::vector<std::unique_ptr<Primitive>>& out) {
+                int first, int end, const CurvesPrimitive* root,
+                std::vector<std::unique_ptr<Primitive>>& out) {
     const int mid = first + (end - first) / 2;
     for (const auto& [a, b] : {std::pair(first, mid), std::pair(mid, end)}) {
         if (b - a == 1)
-            out.push_back(make_segment(parent, data, curve, a));
+            out.push_back(make_segment(parent, data, curve, a, root));
         else
             out.push_back(std::make_unique<CurveSpan>(borrow(parent.shared_attributes()),
-                                                      parent.id(), borrow(data), curve, a, b));
+                                                      parent.id(), borrow(data), curve, a, b,
+                                                      root));
     }
 }
+
+// PieceRef::kind of the curve pieces.
+constexpr uint8_t k_kind_range = 0, k_kind_span = 1, k_kind_segment = 2;
 
 }  // namespace
 
 void CurvesPrimitive::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
     // Ranges of curves halve (in space: the curves are stored in spatial order); one curve halves
     // its segment range, so the parts of it in later bands of buckets wait as one piece.
+    const CurvesPrimitive* r = &root();
     if (m_end - m_first > 1) {
         const int mid = m_first + (m_end - m_first) / 2;
         out.push_back(std::make_unique<CurvesPrimitive>(borrow(shared_attributes()), id(),
-                                                        borrow(m_data), m_first, mid));
+                                                        borrow(m_data), m_first, mid, r));
         out.push_back(std::make_unique<CurvesPrimitive>(borrow(shared_attributes()), id(),
-                                                        borrow(m_data), mid, m_end));
+                                                        borrow(m_data), mid, m_end, r));
         return;
     }
     for (int c = m_first; c < m_end; ++c) {
         const int n = m_data->segment_count(c);
         if (n > 1)
-            split_span(*this, m_data, c, 0, n, out);
+            split_span(*this, m_data, c, 0, n, r, out);
         else if (n == 1)
-            out.push_back(make_segment(*this, m_data, c, 0));
+            out.push_back(make_segment(*this, m_data, c, 0, r));
+    }
+}
+
+bool CurvesPrimitive::compact(PieceRef& ref) const {
+    ref = PieceRef{};
+    ref.root = &root();
+    ref.id = id();
+    ref.index[0] = m_first;
+    ref.index[1] = m_end;
+    ref.kind = k_kind_range;
+    return true;
+}
+
+const Primitive& CurvesPrimitive::expand(const PieceRef& ref, PieceStorage& storage) const {
+    TRESS_CHECK(ref.root == this && m_root == nullptr);
+    const auto attributes = borrow(shared_attributes());
+    const auto data = borrow(m_data);
+    switch (ref.kind) {
+    case k_kind_range:
+        return storage.emplace<CurvesPrimitive>(attributes, id(), data, ref.index[0],
+                                                ref.index[1], this);
+    case k_kind_span:
+        return storage.emplace<CurveSpan>(attributes, id(), data, ref.index[0], ref.index[1],
+                                          ref.index[2], this);
+    default:
+        TRESS_CHECK_OP(int(ref.kind), ==, int(k_kind_segment));
+        return storage.emplace<CurveSegment>(attributes, ref.id, data, ref.index[0],
+                                             ref.index[1], ref.t[0], ref.t[1], id(), this);
     }
 }
 
 CurveSpan::CurveSpan(std::shared_ptr<const Attributes> attributes, uint64_t request_id,
                      std::shared_ptr<const CurveData> data, int curve, int first_segment,
-                     int end_segment)
+                     int end_segment, const CurvesPrimitive* root)
     : Primitive(std::move(attributes), request_id),
       m_data(std::move(data)),
       m_curve(curve),
       m_first(first_segment),
-      m_end(end_segment) {}
+      m_end(end_segment),
+      m_root(root) {}
 
 Bounds3f CurveSpan::bound() const {
     const int stride = m_data->stride();
@@ -416,19 +456,45 @@ Bounds3f CurveSpan::bound() const {
 }
 
 void CurveSpan::split(const DiceContext&, std::vector<std::unique_ptr<Primitive>>& out) const {
-    split_span(*this, m_data, m_curve, m_first, m_end, out);
+    split_span(*this, m_data, m_curve, m_first, m_end, m_root, out);
+}
+
+bool CurveSpan::compact(PieceRef& ref) const {
+    if (!m_root) return false;
+    ref = PieceRef{};
+    ref.root = m_root;
+    ref.id = id();
+    ref.index[0] = m_curve;
+    ref.index[1] = m_first;
+    ref.index[2] = m_end;
+    ref.kind = k_kind_span;
+    return true;
 }
 
 CurveSegment::CurveSegment(std::shared_ptr<const Attributes> attributes, uint64_t id,
                            std::shared_ptr<const CurveData> data, int curve, int segment, float t0,
-                           float t1, uint64_t request_id)
+                           float t1, uint64_t request_id, const CurvesPrimitive* root)
     : Primitive(std::move(attributes), id),
       m_data(std::move(data)),
       m_curve(curve),
       m_segment(segment),
       m_t0(t0),
       m_t1(t1),
-      m_request_id(request_id) {}
+      m_request_id(request_id),
+      m_root(root) {}
+
+bool CurveSegment::compact(PieceRef& ref) const {
+    if (!m_root) return false;
+    ref = PieceRef{};
+    ref.root = m_root;
+    ref.id = id();
+    ref.index[0] = m_curve;
+    ref.index[1] = m_segment;
+    ref.t[0] = m_t0;
+    ref.t[1] = m_t1;
+    ref.kind = k_kind_segment;
+    return true;
+}
 
 namespace {
 
@@ -503,10 +569,10 @@ void CurveSegment::split(const DiceContext&, std::vector<std::unique_ptr<Primiti
     const float tm = 0.5f * (m_t0 + m_t1);
     out.push_back(std::make_unique<CurveSegment>(borrow(shared_attributes()), child_id(0),
                                                  borrow(m_data), m_curve, m_segment, m_t0, tm,
-                                                 m_request_id));
+                                                 m_request_id, m_root));
     out.push_back(std::make_unique<CurveSegment>(borrow(shared_attributes()), child_id(1),
                                                  borrow(m_data), m_curve, m_segment, tm, m_t1,
-                                                 m_request_id));
+                                                 m_request_id, m_root));
 }
 
 void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {

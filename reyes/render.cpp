@@ -11,11 +11,13 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_for_each.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -35,6 +37,7 @@ const stats::Counter s_never_diced("grids/never diced (hidden in every bucket)")
 const stats::Counter s_pixel_samples("hider/pixel samples");
 const stats::Counter s_buckets("hider/buckets");
 const stats::Counter s_peak_pieces("memory/peak leaves and waiting pieces in flight");
+const stats::Counter s_peak_entries("memory/peak bucket entries of a band");
 const stats::Counter s_peak_grid_bytes("memory/peak shaded grids in flight", stats::Kind::bytes);
 const stats::Counter s_time_split("time/bound+split", stats::Kind::time_ns);
 const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
@@ -47,12 +50,57 @@ const stats::Counter s_time_occluders("time/occlusion scene", stats::Kind::time_
 
 constexpr int k_max_split_depth = 48;
 
-/// A piece of geometry waiting to be split or diced; `owned` holds it unless the scene does.
-struct Piece {
-    const Primitive* primitive = nullptr;
-    std::unique_ptr<Primitive> owned;
-    int depth = 0, eye_splits = 0;
+/// A primitive held as a scene primitive (borrowed), a heap primitive of its own, or by value
+/// (a PieceRef its root rebuilds): split pieces that can describe themselves by value cost no
+/// heap Primitive while they wait for their band or are in flight as leaves.
+class PieceHandle {
+public:
+    /// The primitive for the rest of the full expression (`handle->dice(...)`); a compact piece
+    /// is rebuilt on the stack.
+    class Access {
+    public:
+        explicit Access(const PieceHandle& h)
+            : m_primitive(h.m_compact ? &h.m_ref.root->expand(h.m_ref, m_storage) : h.m_ref.root) {}
+        const Primitive* operator->() const { return m_primitive; }
+        const Primitive& operator*() const { return *m_primitive; }
+
+    private:
+        PieceStorage m_storage;
+        const Primitive* m_primitive;
+    };
+
+    PieceHandle() = default;
+    /// A primitive the caller keeps alive.
+    static PieceHandle borrowed(const Primitive* p) {
+        PieceHandle h;
+        h.m_ref.root = p;
+        return h;
+    }
+    /// A split piece: kept by value when it can be, else owned.
+    static PieceHandle from_split(std::unique_ptr<Primitive> p) {
+        PieceHandle h;
+        if (p->compact(h.m_ref)) {
+            h.m_compact = true;
+        } else {
+            h.m_ref.root = p.get();
+            h.m_owned = std::move(p);
+        }
+        return h;
+    }
+    Access operator->() const { return Access(*this); }
+
+private:
+    PieceRef m_ref;  // compact: the piece; else m_ref.root is the primitive itself
+    std::unique_ptr<Primitive> m_owned;
+    bool m_compact = false;
 };
+
+/// A piece of geometry waiting to be split or diced.
+struct Piece {
+    PieceHandle primitive;
+    uint8_t depth = 0, eye_splits = 0;
+};
+static_assert(k_max_split_depth < 256);
 
 /// A diceable leaf in flight: from the band of buckets where its bound starts to the band where
 /// it ends. It is diced and shaded once (std::call_once), and its grid is freed when the last
@@ -65,10 +113,30 @@ struct Leaf {
     std::shared_ptr<const ShadedGrid> grid;
     Piece piece;
     Vec2i rate;
-    Bounds2f raster;
-    float zmin = 0.0f;
-    int last_band = 0;
-    uint64_t order = 0;  // the primitive's stable id, read while the primitive is in cache
+};
+
+/// Leaves in blocks, for the leaves that end in one band: made and freed together, so a leaf
+/// costs no allocation of its own (leaves hold atomics and never move). Not thread-safe.
+class LeafBlocks {
+public:
+    Leaf& add() {
+        if (m_used == k_block) {
+            m_blocks.push_back(std::make_unique<Leaf[]>(k_block));
+            m_used = 0;
+        }
+        return m_blocks.back()[m_used++];
+    }
+    /// Hands the blocks over (to be freed in parallel) and starts empty.
+    void take(std::vector<std::unique_ptr<Leaf[]>>& out) {
+        for (auto& b : m_blocks) out.push_back(std::move(b));
+        m_blocks.clear();
+        m_used = k_block;
+    }
+
+private:
+    static constexpr size_t k_block = 256;
+    std::vector<std::unique_ptr<Leaf[]>> m_blocks;
+    size_t m_used = k_block;
 };
 
 /// What a bucket needs to sort and cull a leaf without touching it.
@@ -87,6 +155,7 @@ struct ActiveLeaf {
     BucketEntry entry;
     int col0, col1;  // bucket columns its sample regions overlap
     int last_band;
+    int buckets;     // buckets it overlaps in its bands
 };
 
 /// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
@@ -99,27 +168,46 @@ struct BandMap {
     int last(const Bounds2f& r) const { return band(r.max.y + pad_y); }
 };
 
+/// What one thread makes while splitting a band's pieces.
+struct SplitOutput {
+    std::vector<ActiveLeaf> leaves;            // the new leaves that reach some bucket
+    std::vector<LeafBlocks> blocks;            // the leaves themselves, by their last band
+    std::vector<std::pair<int, Piece>> later;  // pieces that start in a later band
+    int64_t made = 0;                          // leaves made (also those reaching no bucket)
+    int last = -1;                             // the last band of the leaves moved to `active`
+    // Scratch, reused by every collect() on the thread.
+    std::vector<Piece> stack;
+    std::vector<std::unique_ptr<Primitive>> children;
+};
+
 /// Splits pieces down to the diceable leaves that reach the current band; pieces that start in
 /// a later band wait there unsplit, so only the geometry near the buckets in flight is split.
 class LeafCollector {
 public:
-    LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region, BandMap bands)
-        : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands) {}
+    /// `columns` gives the bucket columns a raster bound's sample regions overlap.
+    LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region, BandMap bands,
+                  std::function<Vec2i(const Bounds2f&)> columns)
+        : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands),
+          m_columns(std::move(columns)) {}
 
-    /// Splits `root` (band `band`), appending the leaves to `leaves` and the pieces that start
-    /// in a later band to `later` with that band.
-    void collect(Piece root, int band, std::vector<std::unique_ptr<Leaf>>& leaves,
-                 std::vector<std::pair<int, Piece>>& later) const {
-        std::vector<Piece> stack;
+    /// Pieces split fewer times than this give their children to `feeder` (other threads).
+    static constexpr int k_feed_depth = 12;
+
+    /// Splits `root` (band `band`), appending the leaves to `out.leaves` (their reference counts
+    /// not set yet) and the pieces that start in a later band to `out.later` with that band.
+    void collect(Piece root, int band, SplitOutput& out, tbb::feeder<Piece>* feeder) const {
+        std::vector<Piece>& stack = out.stack;
+        stack.clear();
         stack.push_back(std::move(root));
-        std::vector<std::unique_ptr<Primitive>> children;
+        std::vector<std::unique_ptr<Primitive>>& children = out.children;
         const Camera& camera = *m_scene.camera;
         const bool perspective = camera.projection() == ProjectionKind::perspective;
         const float eye_z = std::max(camera.near_clip(), 1e-6f);
         while (!stack.empty()) {
             Piece item = std::move(stack.back());
             stack.pop_back();
-            const Bounds3f b = item.primitive->bound();
+            const PieceHandle::Access primitive(item.primitive);
+            const Bounds3f b = primitive->bound();
             if (b.empty() || b.max.z < camera.near_clip() || b.min.z > camera.far_clip() ||
                 !std::isfinite(b.min.x + b.max.x + b.min.y + b.max.y + b.min.z + b.max.z)) {
                 s_culled_frustum.add();
@@ -133,18 +221,12 @@ public:
                     continue;
                 }
                 if (const int first = m_bands.first(r); first > band) {
-                    later.emplace_back(first, std::move(item));
+                    out.later.emplace_back(first, std::move(item));
                     continue;
                 }
-                if (std::optional<Vec2i> rate = item.primitive->dice_rate(m_ctx)) {
-                    auto leaf = std::make_unique<Leaf>();
-                    leaf->piece = std::move(item);
-                    leaf->rate = *rate;
-                    leaf->raster = r;
-                    leaf->zmin = std::max(b.min.z, 0.0f);
-                    leaf->order = leaf->piece.primitive->id();
-                    leaf->last_band = m_bands.last(r);
-                    leaves.push_back(std::move(leaf));
+                if (std::optional<Vec2i> rate = primitive->dice_rate(m_ctx)) {
+                    const uint64_t order = primitive->id();
+                    add_leaf(std::move(item), *rate, r, std::max(b.min.z, 0.0f), order, band, out);
                     continue;
                 }
             }
@@ -154,24 +236,40 @@ public:
                 continue;
             }
             children.clear();
-            item.primitive->split(m_ctx, children);
+            primitive->split(m_ctx, children);
             s_splits.add();
             for (auto& c : children) {
                 Piece child;
-                child.primitive = c.get();
-                child.owned = std::move(c);
-                child.depth = item.depth + 1;
-                child.eye_splits = item.eye_splits + (straddles ? 1 : 0);
-                stack.push_back(std::move(child));
+                child.primitive = PieceHandle::from_split(std::move(c));
+                child.depth = static_cast<uint8_t>(item.depth + 1);
+                child.eye_splits = static_cast<uint8_t>(item.eye_splits + (straddles ? 1 : 0));
+                if (feeder && item.depth < k_feed_depth) feeder->add(std::move(child));
+                else stack.push_back(std::move(child));
             }
         }
     }
 
 private:
+    void add_leaf(Piece piece, Vec2i rate, const Bounds2f& r, float zmin, uint64_t order,
+                  int band, SplitOutput& out) const {
+        ++out.made;
+        const Vec2i cols = m_columns(r);
+        const int last_band = m_bands.last(r);
+        const int rows = last_band - band + 1;
+        const int n = std::max(0, cols.y - cols.x + 1) * std::max(0, rows);
+        if (n == 0) return;  // reaches no bucket
+        if (out.blocks.empty()) out.blocks.resize(size_t(m_bands.nby));
+        Leaf& leaf = out.blocks[size_t(last_band)].add();
+        leaf.piece = std::move(piece);
+        leaf.rate = rate;
+        out.leaves.push_back({{zmin, order, r, &leaf, nullptr}, cols.x, cols.y, last_band, n});
+    }
+
     const Scene& m_scene;
     const DiceContext& m_ctx;
     Bounds2f m_region;
     BandMap m_bands;
+    std::function<Vec2i(const Bounds2f&)> m_columns;
 };
 
 std::vector<AovSpec> aov_specs(const Scene& scene) {
@@ -263,15 +361,15 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         };
         return Vec2i(std::max(0, column(r.min.x - pad_x)), std::min(nbx - 1, column(r.max.x + pad_x)));
     };
-    LeafCollector collector(scene, ctx, region, bands);
+    LeafCollector collector(scene, ctx, region, bands, bucket_columns);
     s_primitives.add(static_cast<int64_t>(scene.primitives.size()));
     // pending[band]: pieces not split yet because their bound starts in that band.
     std::vector<std::vector<Piece>> pending(nby);
     for (const auto& p : scene.primitives)
         // Camera-invisible primitives still cast shadows (the occlusion scene has them).
-        if (p->attributes().camera_visible) pending[0].push_back(Piece{p.get(), nullptr, 0, 0});
+        if (p->attributes().camera_visible)
+            pending[0].push_back(Piece{PieceHandle::borrowed(p.get()), 0, 0});
     std::vector<ActiveLeaf> active;  // the leaves whose bands reach the current band
-    std::vector<std::vector<std::unique_ptr<Leaf>>> retire(nby);  // leaves by their last band
     std::vector<std::unique_ptr<std::atomic<int>[]>> refs(nby);  // by the band that made them
     std::vector<int> refs_last(nby, -1);  // the last band a leaf made in that band reaches
     // The leaves over each bucket column of the band, in one part per thread that listed them.
@@ -407,62 +505,85 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         if (settings.progress) settings.progress(done, nbuckets);
     };
 
-    struct Local {
-        std::vector<std::unique_ptr<Leaf>> leaves;
-        std::vector<std::pair<int, Piece>> later;
-    };
-    tbb::enumerable_thread_specific<Local> locals;
+    // The leaves live in their splitting thread's blocks for their last band.
+    tbb::enumerable_thread_specific<SplitOutput> locals;
     int64_t leaf_count = 0, waiting = static_cast<int64_t>(pending[0].size()), peak_pieces = 0;
+    int64_t peak_entries = 0;
     for (int band = 0; band < nby; ++band) {
         // 1. Split what starts in this band down to diceable leaves; the rest waits.
         {
             const stats::ScopedTimer timer(s_time_split);
             std::vector<Piece> todo = std::move(pending[band]);
             waiting -= static_cast<int64_t>(todo.size());
+            // Large pieces hand their children to other threads (the feeder), so one big piece
+            // does not split on one thread.
             arena.execute([&] {
-                tbb::parallel_for(size_t(0), todo.size(), [&](size_t i) {
-                    Local& l = locals.local();
-                    collector.collect(std::move(todo[i]), band, l.leaves, l.later);
-                }, tbb::simple_partitioner());
+                tbb::parallel_for_each(todo.begin(), todo.end(),
+                                       [&](Piece& piece, tbb::feeder<Piece>& feeder) {
+                                           collector.collect(std::move(piece), band,
+                                                             locals.local(), &feeder);
+                                       });
             });
+            // Each thread's new leaves go to `active` from its own offset, with their reference
+            // counts in one array per band.
+            std::vector<SplitOutput*> outs;
+            std::vector<size_t> offsets;
             size_t made = 0;
-            for (Local& l : locals) made += l.leaves.size();
-            refs[band] = std::make_unique<std::atomic<int>[]>(made);
-            size_t slot = 0;
-            for (Local& l : locals) {
-                for (auto& [b, piece] : l.later) pending[b].push_back(std::move(piece));
+            for (SplitOutput& l : locals) {
+                outs.push_back(&l);
+                offsets.push_back(active.size() + made);
+                made += l.leaves.size();
+                leaf_count += l.made;
+                l.made = 0;
+                for (auto& [b, piece] : l.later) pending[size_t(b)].push_back(std::move(piece));
                 waiting += static_cast<int64_t>(l.later.size());
                 l.later.clear();
-                for (auto& leaf : l.leaves) {
-                    const Vec2i cols = bucket_columns(leaf->raster);
-                    const int rows = leaf->last_band - band + 1;
-                    const int n = std::max(0, cols.y - cols.x + 1) * std::max(0, rows);
-                    if (n == 0) continue;
-                    std::atomic<int>* r = &refs[band][slot++];
-                    r->store(n);
-                    refs_last[band] = std::max(refs_last[band], leaf->last_band);
-                    active.push_back({{leaf->zmin, leaf->order, leaf->raster, leaf.get(), r},
-                                      cols.x,
-                                      cols.y,
-                                      leaf->last_band});
-                    retire[leaf->last_band].push_back(std::move(leaf));
-                }
-                leaf_count += static_cast<int64_t>(l.leaves.size());
-                l.leaves.clear();
             }
+            refs[band] = std::make_unique<std::atomic<int>[]>(made);
+            const size_t first_new = active.size();
+            active.resize(first_new + made);
+            arena.execute([&] {
+                tbb::parallel_for(size_t(0), outs.size(), [&](size_t t) {
+                    SplitOutput& l = *outs[t];
+                    int last = -1;
+                    for (size_t i = 0; i < l.leaves.size(); ++i) {
+                        ActiveLeaf& a = active[offsets[t] + i];
+                        a = l.leaves[i];
+                        a.entry.refs = &refs[band][offsets[t] - first_new + i];
+                        a.entry.refs->store(a.buckets, std::memory_order_relaxed);
+                        last = std::max(last, a.last_band);
+                    }
+                    l.leaves.clear();
+                    l.last = last;
+                });
+            });
+            for (SplitOutput* l : outs) refs_last[band] = std::max(refs_last[band], l->last);
             peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
             // 2. The leaves over each bucket of the band, with what sorting and culling read.
+            // One contiguous share of the leaves per thread; each part is sized exactly before
+            // it is filled (no growth by doubling: these lists are a large part of the memory).
+            std::atomic<int64_t> entries{0};
             arena.execute([&] {
-                tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4096),
-                                  [&](const tbb::blocked_range<size_t>& r) {
-                                      auto& parts = column_parts.local();
-                                      for (size_t i = r.begin(); i != r.end(); ++i) {
-                                          const ActiveLeaf& a = active[i];
-                                          for (int bx = a.col0; bx <= a.col1; ++bx)
-                                              parts[bx].push_back(a.entry);
-                                      }
-                                  });
+                tbb::parallel_for(0, threads, [&](int t) {
+                    const size_t begin = active.size() * size_t(t) / size_t(threads);
+                    const size_t end = active.size() * size_t(t + 1) / size_t(threads);
+                    std::vector<int> count(size_t(nbx), 0);
+                    for (size_t i = begin; i != end; ++i)
+                        for (int bx = active[i].col0; bx <= active[i].col1; ++bx) ++count[bx];
+                    auto& parts = column_parts.local();
+                    int64_t n = 0;
+                    for (int bx = 0; bx < nbx; ++bx) {
+                        parts[bx].reserve(parts[bx].size() + size_t(count[bx]));
+                        n += count[bx];
+                    }
+                    for (size_t i = begin; i != end; ++i) {
+                        const ActiveLeaf& a = active[i];
+                        for (int bx = a.col0; bx <= a.col1; ++bx) parts[bx].push_back(a.entry);
+                    }
+                    entries += n;
+                }, tbb::simple_partitioner());
             });
+            peak_entries = std::max(peak_entries, entries.load());
         }
         // 3. Render the band's buckets in parallel.
         {
@@ -476,14 +597,13 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         }
         // 4. Leaves that end in this band are done.
         std::erase_if(active, [&](const ActiveLeaf& a) { return a.last_band <= band; });
-        // Freeing them touches every leaf and primitive (cold): in parallel.
+        // Freeing them touches every leaf (cold): in parallel, block by block.
         {
-            std::vector<std::unique_ptr<Leaf>> done = std::move(retire[band]);
+            std::vector<std::unique_ptr<Leaf[]>> done;
+            for (SplitOutput& l : locals)
+                if (!l.blocks.empty()) l.blocks[size_t(band)].take(done);
             arena.execute([&] {
-                tbb::parallel_for(tbb::blocked_range<size_t>(0, done.size(), 1024),
-                                  [&](const tbb::blocked_range<size_t>& r) {
-                                      for (size_t i = r.begin(); i != r.end(); ++i) done[i].reset();
-                                  });
+                tbb::parallel_for(size_t(0), done.size(), [&](size_t i) { done[i].reset(); });
             });
         }
         // The reference counts made in a band live until every leaf made there is retired.
@@ -492,6 +612,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     }
     s_leaves.add(leaf_count);
     s_peak_pieces.add(peak_pieces);
+    s_peak_entries.add(peak_entries);
     s_peak_grid_bytes.add(peak_grid_bytes.load());
     return image;
 }

@@ -37,6 +37,11 @@ struct RenderOptions {
     std::string strategy = "mis";                  ///< Option "tress" "string strategy"
     int light_samples_override = 0;                ///< --light-samples (0: the attributes')
     std::vector<std::string> aovs;                 ///< AOV names requested (--aov, DisplayChannel)
+    /// The occlusion scene's build options: Option "tress" "string occlusioncurves"
+    /// ["bezier"|"linear"], "int occlusionbezierrate" [0..16], "float occlusionchordtolerance"
+    /// (> 0, a fraction of the fibre radius), "string occlusionquality" ["low"|"medium"|"high"]
+    /// (docs/occlusion.md). render() passes them to OcclusionScene::build.
+    OcclusionBuildOptions occlusion;
 };
 
 struct Scene {

@@ -5,9 +5,12 @@
 #include "shading/integrator.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <cmath>
 #include <functional>
+#include <initializer_list>
 
 namespace tress {
 
@@ -33,6 +36,66 @@ const char* block_name(Block b) {
         case Block::archive: return "ArchiveBegin";
     }
     return "?";
+}
+
+// Option "tress" occlusion parameters into the occlusion scene's build options
+// (docs/occlusion.md "Build options"); each bad value is a located error and keeps the default.
+void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
+                             OcclusionBuildOptions& o) {
+    auto one_of = [&](const char* name, std::initializer_list<const char*> names) -> int {
+        const rib::Param* p = r.params.find(name);
+        if (!p) return -1;
+        const std::string expected = fmt::format("{}", fmt::join(names, ", "));
+        if (p->decl.type != rib::ValueType::string || p->strings.size() != 1) {
+            diag.error(p->loc, r.name,
+                       fmt::format("\"{}\" must be one string: {}", name, expected));
+            return -1;
+        }
+        int k = 0;
+        for (const char* n : names) {
+            if (p->strings[0] == n) return k;
+            ++k;
+        }
+        diag.error(p->loc, r.name,
+                   fmt::format("unknown {} \"{}\" (expected {})", name, p->strings[0], expected));
+        return -1;
+    };
+    auto number = [&](const char* name, bool integer) -> const rib::Param* {
+        const rib::Param* p = r.params.find(name);
+        if (!p) return nullptr;
+        const bool is_int = p->decl.type == rib::ValueType::integer;
+        if (p->floats.size() != 1 || p->decl.type == rib::ValueType::string ||
+            (integer && !is_int)) {
+            diag.error(p->loc, r.name, fmt::format("\"{}\" must be one {}", name,
+                                                   integer ? "int" : "number"));
+            return nullptr;
+        }
+        return p;
+    };
+    if (const int k = one_of("occlusioncurves", {"bezier", "linear"}); k >= 0)
+        o.curves = k == 0 ? CurveOccluders::bezier : CurveOccluders::linear;
+    if (const int k = one_of("occlusionquality", {"low", "medium", "high"}); k >= 0)
+        o.quality = static_cast<OcclusionBuildQuality>(k);
+    if (const rib::Param* p = number("occlusionbezierrate", true)) {
+        const int rate = p->ints[0];
+        if (rate < 0 || rate > 16)
+            diag.error(p->loc, r.name,
+                       fmt::format("occlusionbezierrate {} is outside 0..16 (0: per segment from "
+                                   "occlusionchordtolerance)",
+                                   rate));
+        else
+            o.bezier_rate = rate;
+    }
+    if (const rib::Param* p = number("occlusionchordtolerance", false)) {
+        const float tolerance = p->floats[0];
+        if (!(tolerance > 0.0f) || !std::isfinite(tolerance))
+            diag.error(p->loc, r.name,
+                       fmt::format("occlusionchordtolerance {} must be a positive fraction of the "
+                                   "fibre radius",
+                                   tolerance));
+        else
+            o.chord_tolerance = tolerance;
+    }
 }
 
 }  // namespace
@@ -276,6 +339,7 @@ bool SceneBuilder::handle_option(const rib::Request& r) {
             }
             if (auto s = r.params.get_int("seed")) opt.seed = static_cast<uint64_t>(*s);
             if (auto s = r.params.get_int("pixelseed")) opt.pixel_seed = static_cast<uint64_t>(*s);
+            parse_occlusion_options(r, m_diag, opt.occlusion);
         } else if (name == "searchpath") {
             for (const rib::Param& p : r.params.all()) p.used = true;  // the reader uses them
         } else {

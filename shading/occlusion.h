@@ -195,6 +195,8 @@ class OcclusionScene {
     int64_t embree_bytes() const;
     /// Embree curve primitives (Bezier segments plus linear chords) in the scene.
     size_t curve_primitive_count() const;
+    /// The options the scene was built with (the caller's, or override_build_options' while set).
+    const OcclusionBuildOptions& options() const;
 
     /// Transmittance along the ray: 0 when an opaque occluder is hit, the product of
     /// (1 - opacity) over semi-transparent hits (each primitive counted once), 1 when nothing is

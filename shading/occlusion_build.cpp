@@ -367,6 +367,8 @@ int64_t OcclusionScene::embree_bytes() const {
 
 size_t OcclusionScene::curve_primitive_count() const { return m_impl->curve_prims; }
 
+const OcclusionBuildOptions& OcclusionScene::options() const { return m_impl->options; }
+
 std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, std::string* error,
                                                       const OcclusionBuildOptions& requested) {
     if (error) error->clear();
@@ -380,6 +382,7 @@ std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, st
     const FlushToZeroScope ftz;
     std::unique_ptr<OcclusionScene> result(new OcclusionScene());
     Impl& impl = *result->m_impl;
+    impl.options = options;
     auto fail = [&](const std::string& what) -> std::unique_ptr<OcclusionScene> {
         std::string msg;
         {

@@ -80,6 +80,7 @@ struct OcclusionScene::Impl {
     std::string first_error;
     std::atomic<int64_t> embree_bytes{0};  // the device's memory monitor
     size_t curve_prims = 0;
+    OcclusionBuildOptions options;  // as built
 
     ~Impl() {
         if (scene) rtcReleaseScene(scene);

@@ -12,20 +12,27 @@
 //   shading/embree                     the ratio (target <= 1.7), against the faster
 //                                      plain replay
 //   Mrays/s                            shadow rays cast per second of shading
+//   cpu_shading, cpu_embree, cpu_ratio the same ratio in process CPU seconds (for a loaded
+//                                      machine: the render's CPU time split by the wall-time
+//                                      share of time/shading, the faster replay's CPU time)
 // The first benchmark argument picks the integrator's ray batching: 0 grid (default), 1 one call
 // per vertex, 2 one rtcOccluded1 per ray (those two only with SHADING_BENCH_ALL_BATCHING=1); the
 // second the occlusion scene: 0 the session-2 flat Bezier curves at Embree's fixed rate of 4, 1
-// the default OcclusionBuildOptions (each variant records its own rays). Run:
+// the default OcclusionBuildOptions, 2 rate 8, 3-7 (with SHADING_BENCH_ALL_OCCLUDERS=1) build
+// quality low / high, ROBUST, COMPACT, linear chords (each variant records its own rays). Run:
 //   build-occ/tests/shading_stage_bench --benchmark_repetitions=3
 // SHADING_BENCH_RES overrides the image size (default 200), SHADING_BENCH_SAMPLES the light and
 // BSDF samples per light (default 8 each).
 #include <benchmark/benchmark.h>
+
+#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "reyes/output.h"
 #include "reyes/render.h"
@@ -83,14 +90,32 @@ Scene load(bool environment) {
 }
 
 // The occlusion scene's build options (the benchmark's second argument): 0 the session-2 scene
-// (flat Bezier curves at Embree's fixed rate of 4 quads), 1 the default OcclusionBuildOptions.
+// (flat Bezier curves at Embree's fixed rate of 4 quads), 1 the default OcclusionBuildOptions,
+// 2 rate 8, and with SHADING_BENCH_ALL_OCCLUDERS=1 the build flags on the default: 3 quality
+// low, 4 quality high, 5 RTC_SCENE_FLAG_ROBUST, 6 RTC_SCENE_FLAG_COMPACT, 7 linear chords at the
+// default tolerance.
+constexpr int k_variants = 8;
 OcclusionBuildOptions occluder_options(int variant) {
     OcclusionBuildOptions o;
-    if (variant == 0) {
-        o.curves = CurveOccluders::bezier;
-        o.bezier_rate = 4;
+    switch (variant) {
+    case 0: o.bezier_rate = 4; break;
+    case 2: o.bezier_rate = 8; break;
+    case 3: o.quality = OcclusionBuildQuality::low; break;
+    case 4: o.quality = OcclusionBuildQuality::high; break;
+    case 5: o.robust = true; break;
+    case 6: o.compact = true; break;
+    case 7: o.curves = CurveOccluders::linear; break;
+    default: break;
     }
     return o;
+}
+
+const char* variant_name(int variant) {
+    static const char* names[k_variants] = {"bezier rate 4 (session 2)", "default occluders",
+                                            "bezier rate 8", "build quality low",
+                                            "build quality high", "robust", "compact",
+                                            "linear chords"};
+    return variant >= 0 && variant < k_variants ? names[variant] : "?";
 }
 
 struct Bench {
@@ -98,7 +123,7 @@ struct Bench {
 };
 
 Bench& bench(bool environment, int variant) {
-    static Bench* benches[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
+    static Bench* benches[2][k_variants] = {};
     Bench*& b = benches[environment ? 1 : 0][variant];
     if (b) return *b;
     b = new Bench;
@@ -119,6 +144,14 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// CPU seconds of the whole process (the one-thread render runs on a TBB worker).
+double process_cpu_seconds() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 double stat_seconds(const std::map<std::string, stats::Value>& snap, const char* name) {
     auto it = snap.find(name);
     return it == snap.end() ? 0.0 : it->second.value * 1e-9;
@@ -128,8 +161,9 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
     const int variant = static_cast<int>(state.range(1));
     Bench& b = bench(environment, variant);
     const auto batching = static_cast<RayBatching>(state.range(0));
-    state.SetLabel(variant == 0 ? "bezier rate 4 (session 2)" : "default occluders");
+    state.SetLabel(variant_name(variant));
     double shading = 0, integrator = 0, rays_time = 0, embree1 = 0, embree1m = 0, query = 0;
+    double cpu_shading = 0, cpu_embree1 = 0, cpu_embree1m = 0;
     int64_t rays = 0, occluded_plain = 0;
     std::vector<Color3f> results(b.recorder.rays().size());
     for (auto _ : state) {
@@ -141,21 +175,33 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         stats::reset();
         RenderSettings rs;
         rs.threads = 1;
+        double c0 = process_cpu_seconds();
+        const auto r0 = std::chrono::steady_clock::now();
         render(scene, rs);
+        const double wall_render = seconds_since(r0);
+        const double cpu_render = process_cpu_seconds() - c0;
         OcclusionScene::override_build_options(std::nullopt);
         Integrator::override_batching(std::nullopt);
         const auto snap = stats::snapshot();
         shading += stat_seconds(snap, "time/shading");
+        // CPU seconds of shading: the render's CPU time split by the stage's share of its wall
+        // time (preemption on a loaded machine falls on every stage alike).
+        cpu_shading += cpu_render * stat_seconds(snap, "time/shading") /
+                       std::max(wall_render, 1e-9);
         integrator += stat_seconds(snap, "time/integrator");
         rays_time += stat_seconds(snap, "time/shadow rays");
         rays += snap.at("integrator/shadow rays cast").value;
         // The same rays through Embree alone, then through the scene's own query.
         auto t0 = std::chrono::steady_clock::now();
+        c0 = process_cpu_seconds();
         occluded_plain = b.recorder.trace_embree_single();
         embree1 += seconds_since(t0);
+        cpu_embree1 += process_cpu_seconds() - c0;
         t0 = std::chrono::steady_clock::now();
+        c0 = process_cpu_seconds();
         benchmark::DoNotOptimize(b.recorder.trace_embree_stream());
         embree1m += seconds_since(t0);
+        cpu_embree1m += process_cpu_seconds() - c0;
         t0 = std::chrono::steady_clock::now();
         b.recorder.trace_scene(results.data());
         query += seconds_since(t0);
@@ -169,6 +215,9 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
     state.counters["embree1M"] = avg(embree1m);
     state.counters["tress_query"] = avg(query);
     state.counters["shading/embree"] = shading / std::min(embree1, embree1m);
+    state.counters["cpu_shading"] = avg(cpu_shading);
+    state.counters["cpu_embree"] = avg(std::min(cpu_embree1, cpu_embree1m));
+    state.counters["cpu_ratio"] = cpu_shading / std::max(std::min(cpu_embree1, cpu_embree1m), 1e-9);
     state.counters["Mrays/s"] = rays / std::max(shading, 1e-9) * 1e-6;
     state.counters["rays"] = double(rays) / n;
     state.counters["recorded"] = double(b.recorder.rays().size());
@@ -176,11 +225,13 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         double(occluded_plain) / std::max<double>(1.0, double(b.recorder.rays().size()));
 }
 
-// Grid batching with both occluder variants; SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and
-// per-ray batching (default occluders).
+// Grid batching with occluder variants 0-2 (3-7 with SHADING_BENCH_ALL_OCCLUDERS=1);
+// SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and per-ray batching (default occluders).
 void stage_args(benchmark::internal::Benchmark* b) {
     b->ArgNames({"batching", "occluders"});
-    b->Args({0, 0})->Args({0, 1});
+    b->Args({0, 0})->Args({0, 1})->Args({0, 2});
+    if (std::getenv("SHADING_BENCH_ALL_OCCLUDERS"))
+        for (int v = 3; v < k_variants; ++v) b->Args({0, v});
     if (std::getenv("SHADING_BENCH_ALL_BATCHING")) b->Args({1, 1})->Args({2, 1});
     b->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 }
@@ -189,16 +240,33 @@ BENCHMARK_CAPTURE(BM_ShadingStage, environment, true)->Apply(stage_args);
 BENCHMARK_CAPTURE(BM_ShadingStage, rect, false)->Apply(stage_args);
 
 // SHADING_BENCH_IMAGES=dir with SHADING_BENCH_IMAGE_SCENES=a.rib:b.rib renders each scene (its
-// own settings, all threads) with both occluder variants into dir/<name>_bezier4.exr and
-// dir/<name>_default.exr, for `tress compare`, instead of running the benchmarks.
+// own settings, all threads) with the occluder variants of SHADING_BENCH_IMAGE_VARIANTS (a
+// comma-separated list of the second argument's values; default "0,1") into
+// dir/<name>_bezier4.exr (0), dir/<name>_default.exr (1) and dir/<name>_v<N>.exr (others), for
+// `tress compare`, instead of running the benchmarks. SHADING_BENCH_LIGHT_SAMPLES=n acts as
+// `--light-samples n`. Each render prints its wall time and shadow-ray statistics (the lit frame
+// of lighting_bench.sh, saved with KEEP=dir, measures the occluder variants this way).
 int render_images(const std::string& dir, const std::string& scenes) {
+    std::vector<int> variants;
+    const char* list = std::getenv("SHADING_BENCH_IMAGE_VARIANTS");
+    for (const char* c = list ? list : "0,1"; *c;) {
+        char* end = nullptr;
+        const long v = std::strtol(c, &end, 10);
+        if (end == c || v < 0 || v >= k_variants) {
+            std::fprintf(stderr, "SHADING_BENCH_IMAGE_VARIANTS: bad list \"%s\"\n", list);
+            return 1;
+        }
+        variants.push_back(static_cast<int>(v));
+        c = *end == ',' ? end + 1 : end;
+    }
+    const int light_samples = env_int("SHADING_BENCH_LIGHT_SAMPLES", 0);
     int failures = 0;
     size_t start = 0;
     while (start < scenes.size()) {
         const size_t end = std::min(scenes.find(':', start), scenes.size());
         const std::filesystem::path rib = scenes.substr(start, end - start);
         start = end + 1;
-        for (int variant : {0, 1}) {
+        for (int variant : variants) {
             Diagnostics diag;
             Scene scene;
             // Relative asset paths in the RIB are relative to its folder.
@@ -210,20 +278,37 @@ int render_images(const std::string& dir, const std::string& scenes) {
                 ++failures;
                 break;
             }
+            if (light_samples > 0) scene.options.light_samples_override = light_samples;
             OcclusionScene::override_build_options(occluder_options(variant));
+            stats::reset();
+            const auto t0 = std::chrono::steady_clock::now();
             const Image image = render(scene, RenderSettings{});
+            const double wall = seconds_since(t0);
             OcclusionScene::override_build_options(std::nullopt);
             std::filesystem::current_path(cwd);
-            const std::string out = (std::filesystem::path(dir) /
-                                     (rib.stem().string() +
-                                      (variant == 0 ? "_bezier4.exr" : "_default.exr")))
-                                        .string();
+            const auto snap = stats::snapshot();
+            auto value = [&](const char* name) {
+                auto it = snap.find(name);
+                return it == snap.end() ? 0.0 : double(it->second.value);
+            };
+            const double rays = value("integrator/shadow rays cast");
+            std::printf("%s [%s]: wall %.2f s, shading %.2f thread-s, shadow rays %.2f thread-s, "
+                        "%.0f rays, %.3f us/ray\n",
+                        rib.filename().c_str(), variant_name(variant), wall,
+                        value("time/shading") * 1e-9, value("time/shadow rays") * 1e-9, rays,
+                        value("time/shadow rays") * 1e-3 / std::max(rays, 1.0));
+            const std::string suffix = variant == 0   ? "_bezier4.exr"
+                                       : variant == 1 ? "_default.exr"
+                                                      : "_v" + std::to_string(variant) + ".exr";
+            const std::string out =
+                (std::filesystem::path(dir) / (rib.stem().string() + suffix)).string();
             if (auto err = write_image(image, out, OutputOptions{})) {
                 std::fprintf(stderr, "%s\n", err->c_str());
                 ++failures;
             } else {
                 std::printf("%s\n", out.c_str());
             }
+            std::fflush(stdout);
         }
     }
     return failures == 0 ? 0 : 1;

@@ -1,0 +1,162 @@
+// Option "tress" occlusion parameters (reyes/scene_builder.cpp, docs/occlusion.md "Build
+// options"): each lands in RenderOptions::occlusion, each bad value is an error located at the
+// parameter's name that stops the load and keeps the default, and the parsed options change the
+// occlusion scene built with them (linear chords instead of Bezier segments, the rate reported).
+#include "reyes/scene_builder.h"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+namespace tress {
+namespace {
+
+struct Loaded {
+    bool ok;
+    Scene scene;
+    std::vector<std::string> messages;
+};
+
+Loaded load(const std::string& rib) {
+    Loaded l;
+    Diagnostics diag;
+    diag.set_print(false);
+    l.ok = load_scene_string(rib, "t.rib", SceneOverrides{}, diag, l.scene);
+    for (const Diagnostic& d : diag.all()) l.messages.push_back(d.str());
+    return l;
+}
+
+Loaded load_option(const std::string& params) {
+    return load("Option \"tress\" " + params + "\nWorldBegin\nWorldEnd\n");
+}
+
+void expect_default(const OcclusionBuildOptions& o) {
+    const OcclusionBuildOptions d;
+    EXPECT_EQ(o.curves, d.curves);
+    EXPECT_EQ(o.bezier_rate, d.bezier_rate);
+    EXPECT_EQ(o.chord_tolerance, d.chord_tolerance);
+    EXPECT_EQ(o.quality, d.quality);
+}
+
+TEST(OcclusionOptions, DefaultsWithoutTheOption) {
+    const Loaded l = load("WorldBegin\nWorldEnd\n");
+    ASSERT_TRUE(l.ok);
+    expect_default(l.scene.options.occlusion);
+    EXPECT_EQ(l.scene.options.occlusion.curves, CurveOccluders::bezier);
+    EXPECT_EQ(l.scene.options.occlusion.bezier_rate, 16);
+}
+
+TEST(OcclusionOptions, EveryParameterLands) {
+    const Loaded l = load_option(
+        "\"string occlusioncurves\" \"linear\" \"int occlusionbezierrate\" 8 "
+        "\"float occlusionchordtolerance\" 0.5 \"string occlusionquality\" \"high\"");
+    ASSERT_TRUE(l.ok);
+    EXPECT_TRUE(l.messages.empty());
+    const OcclusionBuildOptions& o = l.scene.options.occlusion;
+    EXPECT_EQ(o.curves, CurveOccluders::linear);
+    EXPECT_EQ(o.bezier_rate, 8);
+    EXPECT_EQ(o.chord_tolerance, 0.5f);
+    EXPECT_EQ(o.quality, OcclusionBuildQuality::high);
+    // Rate 0 (per segment) and the other names.
+    const Loaded m = load_option("\"int occlusionbezierrate\" 0 \"string occlusioncurves\" "
+                                 "\"bezier\" \"string occlusionquality\" \"low\"");
+    ASSERT_TRUE(m.ok);
+    EXPECT_EQ(m.scene.options.occlusion.bezier_rate, 0);
+    EXPECT_EQ(m.scene.options.occlusion.curves, CurveOccluders::bezier);
+    EXPECT_EQ(m.scene.options.occlusion.quality, OcclusionBuildQuality::low);
+    EXPECT_EQ(load_option("\"string occlusionquality\" \"medium\"").scene.options.occlusion.quality,
+              OcclusionBuildQuality::medium);
+}
+
+TEST(OcclusionOptions, BadValuesAreLocatedErrorsThatKeepTheDefault) {
+    struct Case {
+        std::string params, message;
+    };
+    const std::vector<Case> cases = {
+        {"\"string occlusioncurves\" \"spline\"",
+         "t.rib:1:16: error: unknown occlusioncurves \"spline\" (expected bezier, linear) "
+         "[Option]"},
+        {"\"string occlusioncurves\" \"Bezier\"",
+         "t.rib:1:16: error: unknown occlusioncurves \"Bezier\" (expected bezier, linear) "
+         "[Option]"},
+        {"\"float occlusioncurves\" 1",
+         "t.rib:1:16: error: \"occlusioncurves\" must be one string: bezier, linear [Option]"},
+        {"\"string occlusionquality\" \"best\"",
+         "t.rib:1:16: error: unknown occlusionquality \"best\" (expected low, medium, high) "
+         "[Option]"},
+        {"\"int occlusionbezierrate\" 17",
+         "t.rib:1:16: error: occlusionbezierrate 17 is outside 0..16 (0: per segment from "
+         "occlusionchordtolerance) [Option]"},
+        {"\"int occlusionbezierrate\" -1",
+         "t.rib:1:16: error: occlusionbezierrate -1 is outside 0..16 (0: per segment from "
+         "occlusionchordtolerance) [Option]"},
+        {"\"float occlusionbezierrate\" 8",
+         "t.rib:1:16: error: \"occlusionbezierrate\" must be one int [Option]"},
+        {"\"int occlusionbezierrate\" [4 8]",
+         "t.rib:1:16: error: \"occlusionbezierrate\" must be one int [Option]"},
+        {"\"float occlusionchordtolerance\" 0",
+         "t.rib:1:16: error: occlusionchordtolerance 0 must be a positive fraction of the fibre "
+         "radius [Option]"},
+        {"\"float occlusionchordtolerance\" -0.5",
+         "t.rib:1:16: error: occlusionchordtolerance -0.5 must be a positive fraction of the "
+         "fibre radius [Option]"},
+        {"\"string occlusionchordtolerance\" \"fine\"",
+         "t.rib:1:16: error: \"occlusionchordtolerance\" must be one number [Option]"},
+    };
+    for (const Case& c : cases) {
+        const Loaded l = load_option(c.params);
+        EXPECT_FALSE(l.ok) << c.params;
+        ASSERT_EQ(l.messages.size(), 1u) << c.params;
+        EXPECT_EQ(l.messages[0], c.message);
+        expect_default(l.scene.options.occlusion);
+    }
+    // The error names the parameter where it is, not the request: the second parameter here.
+    const Loaded second =
+        load_option("\"int occlusionbezierrate\" 4 \"float occlusionchordtolerance\" 0");
+    ASSERT_EQ(second.messages.size(), 1u);
+    EXPECT_EQ(second.messages[0].rfind("t.rib:1:44: error: occlusionchordtolerance 0", 0), 0u)
+        << second.messages[0];
+    EXPECT_EQ(second.scene.options.occlusion.bezier_rate, 4);  // the good one is kept
+}
+
+// Two bent strands as Bezier curves; built with the scene's options.
+std::unique_ptr<OcclusionScene> build_with(const std::string& params, OcclusionBuildOptions* out) {
+    const Loaded l = load("Option \"tress\" " + params +
+                          "\nWorldBegin\nCurves \"cubic\" [4 4] \"nonperiodic\" \"P\" "
+                          "[0 0 0  1 2 0  2 -2 0  3 0 0   0 0 1  1 3 1  2 -3 1  3 0 1] "
+                          "\"constantwidth\" [0.05]\nWorldEnd\n");
+    EXPECT_TRUE(l.ok);
+    for (const std::string& m : l.messages) ADD_FAILURE() << m;
+    *out = l.scene.options.occlusion;
+    OccluderSet set;
+    for (const auto& p : l.scene.primitives) p->add_occluders(set);
+    std::string error;
+    auto scene = OcclusionScene::build(set, &error, l.scene.options.occlusion);
+    EXPECT_TRUE(scene) << error;
+    return scene;
+}
+
+TEST(OcclusionOptions, TheBuiltSceneFollowsTheOptions) {
+    OcclusionBuildOptions o;
+    const auto bezier = build_with("\"int occlusionbezierrate\" 8", &o);
+    ASSERT_TRUE(bezier);
+    EXPECT_EQ(bezier->options().bezier_rate, 8);
+    EXPECT_EQ(bezier->options().curves, CurveOccluders::bezier);
+    EXPECT_EQ(bezier->curve_primitive_count(), 2u);  // one Bezier segment per strand
+    const auto linear = build_with(
+        "\"string occlusioncurves\" \"linear\" \"float occlusionchordtolerance\" 0.25", &o);
+    ASSERT_TRUE(linear);
+    EXPECT_EQ(linear->options().curves, CurveOccluders::linear);
+    EXPECT_EQ(linear->options().chord_tolerance, 0.25f);
+    // Strongly bent segments need several chords each at a quarter of the radius.
+    EXPECT_GT(linear->curve_primitive_count(), 4u);
+    const auto coarse = build_with(
+        "\"string occlusioncurves\" \"linear\" \"float occlusionchordtolerance\" 100", &o);
+    ASSERT_TRUE(coarse);
+    EXPECT_LT(coarse->curve_primitive_count(), linear->curve_primitive_count());
+}
+
+}  // namespace
+}  // namespace tress

@@ -296,7 +296,7 @@ std::unique_ptr<OcclusionScene> build_occlusion(const Scene& scene, tbb::task_ar
     if (set.empty()) return nullptr;
     std::string error;
     std::unique_ptr<OcclusionScene> occlusion;
-    arena.execute([&] { occlusion = OcclusionScene::build(set, &error); });
+    arena.execute([&] { occlusion = OcclusionScene::build(set, &error, scene.options.occlusion); });
     if (!occlusion) log::error("shadows disabled: {}", error);
     return occlusion;
 }

@@ -1,8 +1,11 @@
 // Option "tress" occlusion parameters (reyes/scene_builder.cpp, docs/occlusion.md "Build
 // options"): each lands in RenderOptions::occlusion, each bad value is an error located at the
 // parameter's name that stops the load and keeps the default, and the parsed options change the
-// occlusion scene built with them (linear chords instead of Bezier segments, the rate reported).
+// occlusion scene built with them (linear chords instead of Bezier segments, the rate reported),
+// also the one a render builds.
+#include "reyes/render.h"
 #include "reyes/scene_builder.h"
+#include "reyes/util/stats.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -156,6 +159,36 @@ TEST(OcclusionOptions, TheBuiltSceneFollowsTheOptions) {
         "\"string occlusioncurves\" \"linear\" \"float occlusionchordtolerance\" 100", &o);
     ASSERT_TRUE(coarse);
     EXPECT_LT(coarse->curve_primitive_count(), linear->curve_primitive_count());
+}
+
+int64_t stat(const std::string& name) {
+    const auto s = stats::snapshot();
+    const auto it = s.find(name);
+    return it == s.end() ? 0 : it->second.value;
+}
+
+// What `tress render` builds: the render passes the scene's options to the occlusion scene, so
+// linear chords appear in its statistics only when the RIB asks for them.
+TEST(OcclusionOptions, TheRenderBuildsWithTheSceneOptions) {
+    auto chords_made = [](const std::string& option) {
+        const Loaded l = load(option +
+                              "Format 16 16 1\nProjection \"perspective\" \"fov\" 40\n"
+                              "Translate 0 0 6\nWorldBegin\n"
+                              "AttributeBegin\nTranslate 0 0 -2\nLight \"PxrRectLight\" \"key\"\n"
+                              "AttributeEnd\n"
+                              "Bxdf \"hair\" \"h\"\n"
+                              "Curves \"cubic\" [4] \"nonperiodic\" \"P\" [-1 0 0 -0.3 1 0 0.3 -1 0 1 0 0] "
+                              "\"constantwidth\" [0.05]\nWorldEnd\n");
+        EXPECT_TRUE(l.ok);
+        for (const std::string& m : l.messages) ADD_FAILURE() << m;
+        const int64_t before = stat("occlusion/linear curve chords");
+        RenderSettings rs;
+        rs.threads = 1;
+        render(l.scene, rs);
+        return stat("occlusion/linear curve chords") - before;
+    };
+    EXPECT_EQ(chords_made(""), 0);
+    EXPECT_GT(chords_made("Option \"tress\" \"string occlusioncurves\" \"linear\"\n"), 0);
 }
 
 }  // namespace

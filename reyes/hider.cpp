@@ -45,6 +45,7 @@ BucketHider::BucketHider(const HiderSettings& settings, int x0, int y0, int x1, 
     const int n = npix * m_spp;
     m_pos.resize(n);
     m_z.assign(n, k_infinity);
+    m_hit.resize(n);
     m_value.assign(size_t(n) * m_channels, 0.0f);
     m_pixel_max_z.assign(npix, k_infinity);
     const int sx = std::max(1, settings.samples_x), sy = std::max(1, settings.samples_y);
@@ -92,28 +93,16 @@ bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const i
     const int v0 = v[0], v1 = v[1], v2 = v[2];
     const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
     if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si]) return false;
-    const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
     const Color3f Oi = g.opaque ? Color3f(1.0f) : l0 * g.Oi[v0] + l1 * g.Oi[v1] + l2 * g.Oi[v2];
     const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
-    const int stride = g.aov_stride;
-    float* dst;
+    const Hit hit{&g, {v0, v1, v2}, {l0, l1, l2}};
     if (opaque) {
         m_z[si] = z;
-        dst = &m_value[size_t(si) * m_channels];
-        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
-        dst += 4;
+        m_hit[si] = hit;
     } else {
-        const uint32_t offset = static_cast<uint32_t>(m_fragment_values.size());
-        m_fragments.push_back({si, z, order, offset});
-        m_fragment_values.resize(offset + 6 + stride);
-        dst = &m_fragment_values[offset];
-        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z;
-        dst[3] = Oi.x, dst[4] = Oi.y, dst[5] = Oi.z;
-        dst += 6;
+        m_fragments.push_back({si, z, order, static_cast<uint32_t>(m_fragment_hits.size())});
+        m_fragment_hits.push_back({hit, Oi});
     }
-    for (int k = 0; k < stride; ++k)
-        dst[k] = l0 * g.aov[size_t(v0) * stride + k] + l1 * g.aov[size_t(v1) * stride + k] +
-                 l2 * g.aov[size_t(v2) * stride + k];
     return opaque;
 }
 
@@ -273,10 +262,60 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
     s_sample_tests.add(tests);
 }
 
-void BucketHider::resolve() {
+void BucketHider::light_visible(const ChunkLighter& lighter) {
+    // (grid, chunk) pairs, deduplicated against the last few added (neighbouring samples share
+    // them), then sorted: the order chunks are lit in does not change their colours.
+    std::vector<std::pair<const ShadedGrid*, int>> need;
+    std::pair<const ShadedGrid*, int> recent[4] = {};
+    int next = 0;
+    auto want = [&](const Hit& h) {
+        if (!h.grid->deferred) return;
+        for (int k = 0; k < 3; ++k) {
+            const std::pair<const ShadedGrid*, int> p(h.grid, h.grid->chunk_of(h.v[k]));
+            if (p == recent[0] || p == recent[1] || p == recent[2] || p == recent[3]) continue;
+            recent[next] = p;
+            next = (next + 1) % 4;
+            need.push_back(p);
+        }
+    };
+    for (size_t si = 0; si < m_z.size(); ++si)
+        if (m_z[si] < k_infinity) want(m_hit[si]);
+    for (const Fragment& f : m_fragments)
+        if (f.z < m_z[f.sample]) want(m_fragment_hits[f.index].hit);
+    if (need.empty()) return;
+    std::sort(need.begin(), need.end());
+    need.erase(std::unique(need.begin(), need.end()), need.end());
+    std::vector<int> chunks;
+    for (size_t i = 0; i < need.size();) {
+        const ShadedGrid* g = need[i].first;
+        chunks.clear();
+        for (; i < need.size() && need[i].first == g; ++i) chunks.push_back(need[i].second);
+        if (lighter) lighter(*g, chunks);
+        else light_chunks(*g, chunks);
+    }
+}
+
+void BucketHider::resolve(const ChunkLighter& lighter) {
     s_fragments.add(static_cast<int64_t>(m_fragments.size()));
+    light_visible(lighter);
+    // Opaque hits: Ci and the AOVs interpolated as the sample's triangle has them.
+    const int stride = m_channels - 4;
     int64_t hit = 0;
-    for (float z : m_z) hit += z < k_infinity;
+    for (size_t si = 0; si < m_z.size(); ++si) {
+        if (!(m_z[si] < k_infinity)) continue;
+        ++hit;
+        const Hit& h = m_hit[si];
+        const ShadedGrid& g = *h.grid;
+        const int v0 = h.v[0], v1 = h.v[1], v2 = h.v[2];
+        const float l0 = h.l[0], l1 = h.l[1], l2 = h.l[2];
+        const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+        float* dst = &m_value[si * m_channels];
+        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
+        const int gs = g.aov_stride;
+        for (int k = 0; k < gs; ++k)
+            dst[4 + k] = l0 * g.aov[size_t(v0) * gs + k] + l1 * g.aov[size_t(v1) * gs + k] +
+                         l2 * g.aov[size_t(v2) * gs + k];
+    }
     s_opaque_samples.add(hit);
     if (m_fragments.empty()) return;
     std::sort(m_fragments.begin(), m_fragments.end(), [](const Fragment& a, const Fragment& b) {
@@ -284,7 +323,6 @@ void BucketHider::resolve() {
         if (a.z != b.z) return a.z < b.z;
         return a.order < b.order;
     });
-    const int stride = m_channels - 4;
     std::vector<float> acc(m_channels);
     size_t f = 0;
     while (f < m_fragments.size()) {
@@ -296,14 +334,23 @@ void BucketHider::resolve() {
         for (; f < m_fragments.size() && m_fragments[f].sample == si; ++f) {
             if (!(m_fragments[f].z < m_z[si])) continue;  // hidden by the opaque hit
             any = true;
-            const float* v = &m_fragment_values[m_fragments[f].offset];
-            const Color3f Oi(v[3], v[4], v[5]);
+            const FragmentHit& fh = m_fragment_hits[m_fragments[f].index];
+            const ShadedGrid& g = *fh.hit.grid;
+            const int v0 = fh.hit.v[0], v1 = fh.hit.v[1], v2 = fh.hit.v[2];
+            const float l0 = fh.hit.l[0], l1 = fh.hit.l[1], l2 = fh.hit.l[2];
+            const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+            const Color3f Oi = fh.Oi;
             const Color3f w = T * Oi;
-            acc[0] += w.x * v[0];
-            acc[1] += w.y * v[1];
-            acc[2] += w.z * v[2];
+            acc[0] += w.x * Ci.x;
+            acc[1] += w.y * Ci.y;
+            acc[2] += w.z * Ci.z;
             const float wa = (w.x + w.y + w.z) / 3.0f;
-            for (int k = 0; k < stride; ++k) acc[4 + k] += wa * v[6 + k];
+            const int gs = g.aov_stride;
+            for (int k = 0; k < gs; ++k) {
+                const float a = l0 * g.aov[size_t(v0) * gs + k] + l1 * g.aov[size_t(v1) * gs + k] +
+                                l2 * g.aov[size_t(v2) * gs + k];
+                acc[4 + k] += wa * a;
+            }
             T *= Color3f(1.0f) - Oi;
         }
         if (!any) continue;

@@ -10,6 +10,12 @@
 // micropolygon is skipped for a pixel whose samples all hold opaque hits nearer than its nearest
 // vertex (and a sample is not tested when its own hit is): a decision made per pixel from that
 // pixel's samples only, so it is the same in every bucket that holds the pixel.
+// Shading is deferred (issue #5): a sample's opaque hit and each transparent fragment keep the
+// grid, the micropolygon triangle's vertex indices and barycentrics, not colours (opacity, which
+// needs no lighting, is interpolated at once). resolve() collects the lighting chunks of the grids
+// its visible hits and fragments need, has them lit (a callback the bucket driver provides), then
+// interpolates Ci and the AOVs exactly as sampling did before and composites. The grids a hider
+// has sampled must stay alive until resolve() returns.
 // Thread-safety: one BucketHider per bucket task.
 #pragma once
 
@@ -17,6 +23,7 @@
 #include "reyes/util/bounds.h"
 
 #include <functional>
+#include <span>
 #include <vector>
 
 namespace tress {
@@ -42,8 +49,12 @@ public:
     void sample(const ShadedGrid& grid, uint64_t order);
     /// True when every sample under `raster` already has an opaque hit nearer than zmin.
     bool occluded(const Bounds2f& raster, float zmin) const;
-    /// Composites the transparent fragments over the opaque hit or background of every sample.
-    void resolve();
+    /// Lights the given chunks of a deferred grid (light_chunks() or a wrapper of it).
+    using ChunkLighter = std::function<void(const ShadedGrid&, std::span<const int> chunks)>;
+    /// Lights the chunks the visible hits need (through `lighter`; empty: light_chunks()),
+    /// then colours every sample and composites the transparent fragments over the opaque hit
+    /// or background.
+    void resolve(const ChunkLighter& lighter = {});
 
     int x0() const { return m_x0; }
     int y0() const { return m_y0; }
@@ -69,21 +80,34 @@ private:
     /// stored.
     bool write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0, float l1,
                    float l2);
+    /// A point on a micropolygon triangle: its grid, vertices and barycentrics.
+    struct Hit {
+        const ShadedGrid* grid;
+        int v[3];
+        float l[3];
+    };
+    /// Lights what the visible hits need (resolve's first step).
+    void light_visible(const ChunkLighter& lighter);
 
     HiderSettings m_settings;
     int m_x0, m_y0, m_x1, m_y1, m_sx, m_sy, m_spp, m_channels;  // m_sx x m_sy strata per pixel
     std::vector<Vec2f> m_pos;
     std::vector<float> m_z;            // nearest opaque depth per sample
-    std::vector<float> m_value;        // opaque value per sample, then the resolved value
+    std::vector<Hit> m_hit;            // opaque hit per sample (valid where m_z is finite)
+    std::vector<float> m_value;        // background per sample, then the resolved value
     std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples, kept exact
     struct Fragment {
         int sample;
         float z;
         uint64_t order;
-        uint32_t offset;  // into m_fragment_values: Ci(3) Oi(3) aov(...)
+        uint32_t index;  // into m_fragment_hits
+    };
+    struct FragmentHit {
+        Hit hit;
+        Color3f Oi;
     };
     std::vector<Fragment> m_fragments;
-    std::vector<float> m_fragment_values;
+    std::vector<FragmentHit> m_fragment_hits;
 };
 
 }  // namespace tress

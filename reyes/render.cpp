@@ -233,6 +233,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     image.allocate(std::max(cx1 - cx0, 0), std::max(cy1 - cy0, 0), channels);
     if (image.width == 0 || image.height == 0) return image;
     sctx.layout_aovs(scene.lights);
+    sctx.defer_lighting = settings.defer_lighting;
+    if (settings.lighting_chunk_rows > 0) sctx.chunk_rows = settings.lighting_chunk_rows;
 
     // Lighting: the occlusion scene and the integrator, only when the scene has lights.
     std::unique_ptr<OcclusionScene> occlusion;
@@ -332,6 +334,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
         });
         int64_t culled = 0;
+        std::vector<BucketEntry> sampled;
+        sampled.reserve(list.size());
         // time/hide is this loop's time less the dicing and shading done in it (two clock reads
         // per bucket and per grid diced, not per leaf sampled).
         using Clock = std::chrono::steady_clock;
@@ -384,8 +388,14 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 if (mine) busy = false;
                 diced_in_loop += Clock::now() - dice_start;
             });
-            if (leaf.grid) hider.sample(*leaf.grid, e.order);
-            release(e);
+            if (leaf.grid) {
+                hider.sample(*leaf.grid, e.order);
+                // The hider keeps references into the grid (deferred shading): it is released
+                // after resolve.
+                sampled.push_back(e);
+            } else {
+                release(e);
+            }
         }
         s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(
                             Clock::now() - loop_start - diced_in_loop)
@@ -394,9 +404,21 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         list.clear();
         list.shrink_to_fit();
         {
-            const stats::ScopedTimer timer(s_time_hide);
-            hider.resolve();
+            // time/hide less the lighting resolve asks for (time/shading has it).
+            Clock::duration lighting{};
+            const Clock::time_point resolve_start = Clock::now();
+            hider.resolve([&](const ShadedGrid& g, std::span<const int> chunks) {
+                const Clock::time_point start = Clock::now();
+                light_chunks(g, chunks);
+                lighting += Clock::now() - start;
+            });
+            s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                Clock::now() - resolve_start - lighting)
+                                .count());
         }
+        for (const BucketEntry& e : sampled) release(e);
+        sampled.clear();
+        sampled.shrink_to_fit();
         {
             const stats::ScopedTimer timer(s_time_filter);
             filter_pixels(hider, film, x0, y0, x1, y1, image);

@@ -9,6 +9,9 @@
 //     the shaded grid of the others. A leaf is diced and shaded once, by the first bucket that
 //     needs it, and its grid is freed when the last bucket it overlaps is done with it;
 //  3. filter each bucket's samples into its own pixels.
+// Shading is deferred: a lit grid is lit at the resolve of the buckets whose visible samples need
+// it, in fixed chunks of rows, each once (reyes/shade.h), and a bucket releases the grids it
+// sampled after its resolve.
 // Every random number comes from stable ids and depth ties break by the leaf's stable id, so the
 // image is the same for any thread count, bucket size and bucket order.
 #pragma once
@@ -24,6 +27,11 @@ struct RenderSettings {
     int threads = 0;  ///< 0: all cores
     /// Called with (buckets done, buckets in all) after each bucket; may be empty.
     std::function<void(int, int)> progress;
+    /// Tests and benchmarks: false lights every lit grid whole at dicing instead of only the
+    /// chunks the image needs at resolve (the image is the same).
+    bool defer_lighting = true;
+    /// Rows of vertices per lighting chunk (0: ShadeContext's default); the image is the same.
+    int lighting_chunk_rows = 0;
 };
 
 /// Renders the scene's camera view; the image has R, G, B, A and the scene's AOV channels, the

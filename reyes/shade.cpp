@@ -5,6 +5,9 @@
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
 
+#include <atomic>
+#include <mutex>
+
 namespace tress {
 
 namespace {
@@ -13,6 +16,10 @@ const stats::Counter s_shaded_grids("shading/grids shaded");
 const stats::Counter s_shaded_vertices("shading/vertices shaded");
 const stats::Counter s_unlit("shading/lit grids without lights (black)");
 const stats::Counter s_shade_time("time/shading", stats::Kind::time_ns);
+const stats::Counter s_chunks_lit("shading/lighting chunks lit");
+const stats::Counter s_chunks_skipped("shading/lighting chunks never lit (hidden)");
+const stats::Counter s_deferred_grids("shading/lit grids deferred");
+const stats::Counter s_pilot_skipped("shading/lit grids never lit (no pilot run)");
 
 std::vector<std::string> rgb(const std::string& n) { return {n + ".R", n + ".G", n + ".B"}; }
 std::vector<std::string> xyz(const std::string& n) { return {n + ".X", n + ".Y", n + ".Z"}; }
@@ -38,6 +45,128 @@ std::vector<HairParams> vertex_hair_params(const Grid& grid, const Material& m) 
 }
 
 }  // namespace
+
+struct DeferredLighting {
+    const ShadeContext* ctx = nullptr;
+    LitMaterial material;
+    /// The batch the integrator reads, one entry per shading point: a vertex, or a row of a
+    /// ribbon's centre line. T and width for hair only, N for lambert only.
+    std::vector<Vec3f> P, N, T, wo;
+    std::vector<float> width;
+    std::vector<Color3f> tint;
+    std::vector<uint64_t> ids;
+    std::vector<HairParams> hair;  ///< per point, or empty: the material's
+    std::vector<int> lights;
+    std::optional<uint64_t> skip_key;
+    int light_samples = 16, bsdf_samples = 16;
+    bool centre_line = false;  ///< one shading point per row, for both of its vertices
+    int points_per_row = 0;    ///< nu, or 1 on a centre line
+    int rows = 0, chunks = 0, chunk_rows = 1;
+    /// The mis splits, chosen once on the whole batch by the first chunk lit.
+    std::once_flag pilot_once;
+    std::vector<MisAllocation> splits;
+    std::unique_ptr<std::once_flag[]> once;  ///< per chunk
+    std::atomic<int> lit{0};
+
+    ~DeferredLighting() {
+        s_chunks_skipped.add(chunks - lit.load());
+        if (lit.load() == 0) s_pilot_skipped.add();
+    }
+    ShadingBatch batch() const {
+        ShadingBatch b;
+        b.count = static_cast<int>(P.size());
+        b.P = P.data();
+        b.N = N.empty() ? nullptr : N.data();
+        b.T = T.empty() ? nullptr : T.data();
+        b.width = width.empty() ? nullptr : width.data();
+        b.wo = wo.data();
+        b.tint = tint.empty() ? nullptr : tint.data();
+        b.id = ids.data();
+        b.hair = hair.empty() ? nullptr : hair.data();
+        b.skip_key = skip_key;
+        b.lights = lights;
+        b.light_samples = light_samples;
+        b.bsdf_samples = bsdf_samples;
+        return b;
+    }
+    size_t memory_bytes() const {
+        return (P.capacity() + N.capacity() + T.capacity() + wo.capacity()) * sizeof(Vec3f) +
+               width.capacity() * sizeof(float) + tint.capacity() * sizeof(Color3f) +
+               ids.capacity() * sizeof(uint64_t) + hair.capacity() * sizeof(HairParams) +
+               size_t(chunks) * sizeof(std::once_flag) + sizeof(*this);
+    }
+    /// Lights chunk c into g (under its once flag).
+    void light(const ShadedGrid& g, int c);
+    /// Lights the whole grid with one Integrator::shade() call (the path before deferral).
+    void light_whole(const ShadedGrid& g) const;
+    /// Stores the colours and lighting AOVs of shading points [first, first + m) into g.
+    void store(const ShadedGrid& g, int first, int m, const std::vector<Color3f>& Ci,
+               const std::vector<float>& aov) const;
+};
+
+void DeferredLighting::store(const ShadedGrid& g, int first, int m, const std::vector<Color3f>& Ci,
+                             const std::vector<float>& aov) const {
+    const int nu = g.nu, stride = ctx->aov_floats;
+    auto put = [&](int vertex, int k) {
+        g.Ci[vertex] = Ci[k];
+        for (const auto& [offset, floats] : ctx->lighting_ranges)
+            std::copy_n(aov.begin() + size_t(k) * stride + offset, floats,
+                        g.aov.begin() + size_t(vertex) * stride + offset);
+    };
+    for (int k = 0; k < m; ++k) {
+        const int point = first + k;
+        if (centre_line) {
+            put(point * nu, k);
+            put(point * nu + 1, k);
+        } else {
+            put(point, k);
+        }
+    }
+}
+
+void DeferredLighting::light_whole(const ShadedGrid& g) const {
+    const stats::ScopedTimer timer(s_shade_time);
+    const ShadingBatch b = batch();
+    const int stride = ctx->aov_floats;
+    std::vector<Color3f> Ci(size_t(b.count), Color3f(0.0f));
+    std::vector<float> aov(size_t(b.count) * stride, 0.0f);
+    ctx->integrator->shade(material, b, ctx->lighting, Ci.data(), stride ? aov.data() : nullptr);
+    store(g, 0, b.count, Ci, aov);
+}
+
+void DeferredLighting::light(const ShadedGrid& g, int c) {
+    std::call_once(once[c], [&] {
+        const stats::ScopedTimer timer(s_shade_time);
+        const ShadingBatch b = batch();
+        std::call_once(pilot_once, [&] { ctx->integrator->choose_splits(material, b, splits); });
+        const int r0 = c * chunk_rows, r1 = std::min(r0 + chunk_rows, rows);
+        const int begin = r0 * points_per_row, end = r1 * points_per_row;
+        const int m = end - begin, stride = ctx->aov_floats;
+        // The integrator's AOVs go to a scratch record; only its slots are copied, so the
+        // geometric AOVs written at dicing stay.
+        thread_local std::vector<Color3f> Ci;
+        thread_local std::vector<float> aov;
+        Ci.assign(size_t(m), Color3f(0.0f));
+        aov.assign(size_t(m) * stride, 0.0f);
+        ctx->integrator->shade_range(material, b, splits, begin, end, ctx->lighting, Ci.data(),
+                                     stride ? aov.data() : nullptr);
+        store(g, begin, m, Ci, aov);
+        lit.fetch_add(1, std::memory_order_relaxed);
+        s_chunks_lit.add();
+    });
+}
+
+int lighting_chunk_count(const ShadedGrid& g) { return g.deferred ? g.deferred->chunks : 0; }
+
+void light_chunks(const ShadedGrid& g, std::span<const int> chunks) {
+    if (!g.deferred) return;
+    for (int c : chunks) g.deferred->light(g, c);
+}
+
+void light_all_chunks(const ShadedGrid& g) {
+    if (!g.deferred) return;
+    for (int c = 0; c < g.deferred->chunks; ++c) g.deferred->light(g, c);
+}
 
 bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out) {
     out.name = name;
@@ -68,6 +197,7 @@ bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& ou
 
 void ShadeContext::layout_aovs(const LightList& lights) {
     lighting = AovLayout{};
+    lighting_ranges.clear();
     lighting.stride = aov_floats;
     lighting.per_light.assign(lights.size(), -1);
     int offset = 0;
@@ -79,6 +209,10 @@ void ShadeContext::layout_aovs(const LightList& lights) {
         if (a.name == "samples") lighting.samples = offset;
         for (int i = 0; i < lights.size(); ++i)
             if (a.name == "light_" + lights.light(i).name()) lighting.per_light[i] = offset;
+        const bool geometric = a.name == "P" || a.name == "N" || a.name == "tangent" ||
+                               a.name == "u" || a.name == "v" || a.name == "depth" ||
+                               a.name == "gridid" || a.name == "Cs";
+        if (!geometric) lighting_ranges.emplace_back(offset, static_cast<int>(a.channels.size()));
         offset += static_cast<int>(a.channels.size());
     }
 }
@@ -86,7 +220,7 @@ void ShadeContext::layout_aovs(const LightList& lights) {
 size_t ShadedGrid::memory_bytes() const {
     return raster.capacity() * sizeof(Vec3f) + (Ci.capacity() + Oi.capacity()) * sizeof(Color3f) +
            aov.capacity() * sizeof(float) + band_bounds.capacity() * sizeof(Bounds2f) +
-           sizeof(*this);
+           sizeof(*this) + (deferred ? deferred->memory_bytes() : 0);
 }
 
 void compute_band_bounds(ShadedGrid& g) {
@@ -109,7 +243,10 @@ void compute_band_bounds(ShadedGrid& g) {
     }
 }
 
-void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
+namespace {
+
+/// shade_grid() but the eager lighting.
+void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     const stats::ScopedTimer timer(s_shade_time);
     const Scene& scene = *ctx.scene;
     const Camera& camera = *scene.camera;
@@ -121,6 +258,8 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     out.Ci.resize(n);
     out.aov_stride = ctx.aov_floats;
     out.aov.assign(size_t(n) * ctx.aov_floats, 0.0f);
+    out.deferred.reset();
+    out.chunk_rows = 1;
     out.raster_bound = Bounds2f();
     out.zmin = k_infinity;
     // An opaque grid keeps no opacities (the hider reads none): a third of its memory.
@@ -156,81 +295,62 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
                 break;
             }
             const bool hair = material.kind == SurfaceKind::hair && grid.kind == GridKind::hair;
-            LitMaterial lit;
+            auto d = std::make_shared<DeferredLighting>();
+            d->ctx = &ctx;
             if (hair) {
-                lit.kind = LitMaterial::Kind::hair;
-                lit.hair = resolve(material.hair);
+                d->material.kind = LitMaterial::Kind::hair;
+                d->material.hair = resolve(material.hair);
             } else {
-                lit.kind = LitMaterial::Kind::lambert;
-                lit.albedo = material.diffuse_color;
+                d->material.kind = LitMaterial::Kind::lambert;
+                d->material.albedo = material.diffuse_color;
             }
             // A ribbon one micropolygon across is shaded once per row, at its centre line: both
             // edges of a thin strand see the same light, and this halves the rays.
-            const bool centre_line = hair && grid.nu == 2;
-            const int m = centre_line ? grid.nv : n;
-            std::vector<Vec3f> P(m), wo(m);
-            std::vector<Color3f> Cs(m);
-            std::vector<uint64_t> ids(m);
-            std::vector<int> row_of(n);
-            for (int k = 0; k < m; ++k) {
-                if (centre_line) {
-                    const int a = grid.index(0, k), c = grid.index(1, k);
-                    P[k] = 0.5f * (grid.P[a] + grid.P[c]);
-                    Cs[k] = 0.5f * (grid.Cs[a] + grid.Cs[c]);
-                    ids[k] = grid.id[a];
-                    row_of[a] = row_of[c] = k;
-                } else {
-                    P[k] = grid.P[k];
-                    Cs[k] = grid.Cs[k];
-                    ids[k] = grid.id[k];
-                    row_of[k] = k;
-                }
-                wo[k] = camera.view_vector(P[k]);
-            }
-            std::vector<Vec3f> T, N;
-            std::vector<float> width;
-            if (centre_line) {
-                T.resize(m), N.resize(m), width.resize(m);
-                for (int k = 0; k < m; ++k) {
-                    const int a = grid.index(0, k);
-                    T[k] = grid.T[a], N[k] = grid.N[a], width[k] = grid.width[a];
-                }
-            }
-            std::vector<HairParams> per_vertex = hair ? vertex_hair_params(grid, material)
-                                                      : std::vector<HairParams>{};
-            if (centre_line && !per_vertex.empty())
-                for (int k = 0; k < m; ++k) per_vertex[k] = per_vertex[grid.index(0, k)];
-            std::vector<int> lights;
-            scene.lights.reachable(grid.bound(), lights);
-            const std::vector<int>& on = grid.attributes->lights;
-            lights.erase(std::remove_if(lights.begin(), lights.end(),
-                                        [&](int i) { return std::find(on.begin(), on.end(), i) == on.end(); }),
-                         lights.end());
-            ShadingBatch b;
-            b.count = m;
-            b.P = P.data();
-            b.N = centre_line ? N.data() : grid.N.data();
-            b.T = hair ? (centre_line ? T.data() : grid.T.data()) : nullptr;
-            b.width = hair ? (centre_line ? width.data() : grid.width.data()) : nullptr;
-            b.wo = wo.data();
+            d->centre_line = hair && grid.nu == 2;
+            d->points_per_row = d->centre_line ? 1 : grid.nu;
+            const int m = d->centre_line ? grid.nv : n;
             // Matte multiplies Kd by the colour; PxrDiffuse's diffuseColor stands alone; hair
             // takes Cs as a tint of the light that passed through the fibre (TT, TRT).
-            b.tint = material.kind == SurfaceKind::diffuse ? nullptr : Cs.data();
-            b.id = ids.data();
-            b.hair = per_vertex.empty() ? nullptr : per_vertex.data();
-            if (hair && grid.has_occluder_key) b.skip_key = grid.occluder_key;
-            b.lights = lights;
-            b.light_samples = grid.attributes->light_samples;
-            b.bsdf_samples = grid.attributes->bsdf_samples;
-            std::vector<Color3f> Ci(m);
-            std::vector<float> aov(size_t(m) * ctx.aov_floats, 0.0f);
-            ctx.integrator->shade(lit, b, ctx.lighting, Ci.data(), ctx.aov_floats ? aov.data() : nullptr);
-            for (int k = 0; k < n; ++k) {
-                out.Ci[k] = Ci[row_of[k]];
-                if (ctx.aov_floats > 0)
-                    std::copy_n(aov.begin() + size_t(row_of[k]) * ctx.aov_floats, ctx.aov_floats,
-                                out.aov.begin() + size_t(k) * ctx.aov_floats);
+            const bool tinted = material.kind != SurfaceKind::diffuse;
+            d->P.resize(m), d->wo.resize(m), d->ids.resize(m);
+            if (tinted) d->tint.resize(m);
+            if (hair) d->T.resize(m), d->width.resize(m);
+            else d->N.resize(m);
+            for (int k = 0; k < m; ++k) {
+                // The shading point's vertex (a centre line: the row's first) and its partner.
+                const int a = d->centre_line ? grid.index(0, k) : k;
+                const int c = d->centre_line ? grid.index(1, k) : k;
+                d->P[k] = d->centre_line ? 0.5f * (grid.P[a] + grid.P[c]) : grid.P[k];
+                if (tinted)
+                    d->tint[k] = d->centre_line ? 0.5f * (grid.Cs[a] + grid.Cs[c]) : grid.Cs[k];
+                d->ids[k] = grid.id[a];
+                d->wo[k] = camera.view_vector(d->P[k]);
+                if (hair) d->T[k] = grid.T[a], d->width[k] = grid.width[a];
+                else d->N[k] = grid.N[a];
             }
+            if (hair) {
+                std::vector<HairParams> per_vertex = vertex_hair_params(grid, material);
+                if (d->centre_line && !per_vertex.empty()) {
+                    d->hair.resize(m);
+                    for (int k = 0; k < m; ++k) d->hair[k] = per_vertex[grid.index(0, k)];
+                } else {
+                    d->hair = std::move(per_vertex);
+                }
+            }
+            scene.lights.reachable(grid.bound(), d->lights);
+            const std::vector<int>& on = grid.attributes->lights;
+            std::erase_if(d->lights, [&](int i) {
+                return std::find(on.begin(), on.end(), i) == on.end();
+            });
+            if (hair && grid.has_occluder_key) d->skip_key = grid.occluder_key;
+            d->light_samples = grid.attributes->light_samples;
+            d->bsdf_samples = grid.attributes->bsdf_samples;
+            d->rows = grid.nv;
+            d->chunk_rows = std::max(1, ctx.chunk_rows);
+            d->chunks = (d->rows + d->chunk_rows - 1) / d->chunk_rows;
+            d->once = std::make_unique<std::once_flag[]>(size_t(d->chunks));
+            out.chunk_rows = d->chunk_rows;
+            out.deferred = std::move(d);
             break;
         }
     }
@@ -258,6 +378,20 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     }
     s_shaded_grids.add();
     s_shaded_vertices.add(n);
+}
+
+}  // namespace
+
+void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
+    prepare_grid(grid, ctx, out);
+    if (out.deferred && !ctx.defer_lighting) {
+        // Not deferred: the whole grid in one shade() call, and the grid keeps no lighting state.
+        out.deferred->light_whole(out);
+        out.deferred->lit.store(out.deferred->chunks);
+        out.deferred.reset();
+        out.chunk_rows = 1;
+    }
+    if (out.deferred) s_deferred_grids.add();
 }
 
 }  // namespace tress

@@ -1,14 +1,22 @@
-// The pipeline's shading step: one call per diced grid turns its vertices into colours, opacities
-// and AOV values, then keeps only what the hider needs (raster positions and those values), so the
-// grid's geometry can be freed. Surface "constant" and the geometric debug AOVs are computed here;
-// lit materials are handed to the shading/ integrator as one batch per grid.
-// Thread-safety: shade_grid() may run concurrently on different grids.
+// The pipeline's shading step, split in two for deferred shading (issue #5). At dicing,
+// shade_grid() computes everything that needs no lighting: raster positions, band bounds,
+// opacity, Surface "constant" and emitter colours and the geometric AOVs. A lit grid keeps, in
+// its DeferredLighting, the vertex data the integrator reads (not the Grid), and is lit later, in
+// fixed chunks of rows of vertices, by light_chunks() for the chunks a bucket's visible samples
+// need: each chunk once (std::call_once), with the mis splits its pilot chose once on the whole
+// grid (Integrator::choose_splits), so a vertex's colour is the same whichever bucket asks first
+// and equals what one shade() call on the whole grid writes. Lit materials are handed to the
+// shading/ integrator as ShadingBatch views.
+// Thread-safety: shade_grid() may run concurrently on different grids, light_chunks()
+// concurrently on any grids and chunks.
 #pragma once
 
 #include "reyes/grid.h"
 #include "reyes/util/math.h"
 #include "shading/integrator.h"
 
+#include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -28,14 +36,21 @@ struct AovSpec {
 /// light_<handle>). Returns false for an unknown name.
 bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out);
 
+/// A lit grid's state until it is freed: what the integrator reads, the mis splits and one once
+/// flag per chunk (defined in shade.cpp).
+struct DeferredLighting;
+
 /// What the hider needs of a shaded grid.
 struct ShadedGrid {
     int nu = 0, nv = 0;
     uint64_t grid_id = 0;
     std::vector<Vec3f> raster;   ///< raster x, y and camera depth z per vertex
-    std::vector<Color3f> Ci;     ///< colour (not premultiplied) per vertex
+    /// Colour (not premultiplied) per vertex. Lit grids: written by light_chunks() under each
+    /// chunk's once flag (hence mutable), valid for a vertex only after its chunk is lit.
+    mutable std::vector<Color3f> Ci;
     std::vector<Color3f> Oi;     ///< opacity per vertex; empty when the grid is opaque
-    std::vector<float> aov;      ///< aov_stride floats per vertex
+    /// aov_stride floats per vertex; the lighting AOVs of a lit grid are written with Ci.
+    mutable std::vector<float> aov;
     int aov_stride = 0;
     bool opaque = true;  ///< every vertex opacity is (1, 1, 1), and Oi is empty
     Bounds2f raster_bound;
@@ -46,7 +61,14 @@ struct ShadedGrid {
     /// hider skips a band outside its bucket without looking at its micropolygons.
     std::vector<Bounds2f> band_bounds;
     static constexpr int k_band_rows = 8;
+    /// Lit grids whose lighting is deferred: the state light_chunks() reads; null otherwise
+    /// (every Ci is final). Copies share it.
+    std::shared_ptr<DeferredLighting> deferred;
+    /// Rows of vertices per lighting chunk (deferred grids only).
+    int chunk_rows = 1;
 
+    /// The lighting chunk vertex `vertex` belongs to (deferred grids).
+    int chunk_of(int vertex) const { return vertex / nu / chunk_rows; }
     size_t memory_bytes() const;
 };
 
@@ -56,6 +78,17 @@ struct ShadeContext {
     std::vector<AovSpec> aovs;  ///< in channel order
     int aov_floats = 0;         ///< total floats per vertex over all AOVs
     AovLayout lighting;         ///< where the integrator writes its AOVs
+    /// The (offset, floats) ranges of the lighting AOVs in a vertex's record.
+    std::vector<std::pair<int, int>> lighting_ranges;
+    /// Lit grids: light them at resolve, chunk by chunk, as the image needs them (default), or
+    /// false: every chunk at dicing (the same colours; for tests and benchmarks).
+    bool defer_lighting = true;
+    /// Rows of vertices per lighting chunk (hair ribbons: rows of the centre line). One row
+    /// lights the fewest vertices (20k-strand lit frame: 4.1 M at 1 row, 4.6 M at 2, 5.1 M at 4,
+    /// 7.8 M whole grids, 9.9 M before deferral); a chunk's overhead is small beside a vertex's
+    /// shadow rays.
+    int chunk_rows = k_default_chunk_rows;
+    static constexpr int k_default_chunk_rows = 1;
 
     /// Fills aovs' offsets into `lighting` (call after aovs is final).
     void layout_aovs(const LightList& lights);
@@ -64,7 +97,20 @@ struct ShadeContext {
 /// Fills g.band_bounds from g.raster, g.nu and g.nv (shade_grid calls it).
 void compute_band_bounds(ShadedGrid& g);
 
-/// Shades every vertex of `grid` and fills `out`.
+/// Fills `out` from `grid`: everything but lighting; a lit grid's lighting is prepared and left
+/// to light_chunks(), or when ctx.defer_lighting is false done here by one Integrator::shade()
+/// call on the whole grid (the pipeline before deferral; `out` is then not deferred). `ctx`
+/// must outlive `out`.
 void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out);
+
+/// Number of lighting chunks of a grid (0 unless it is deferred).
+int lighting_chunk_count(const ShadedGrid& g);
+
+/// Lights the given chunks of a deferred grid (each once, whichever thread asks first; a call
+/// returns when they are all lit); nothing for a grid that is not deferred.
+void light_chunks(const ShadedGrid& g, std::span<const int> chunks);
+
+/// Lights every chunk of a deferred grid.
+void light_all_chunks(const ShadedGrid& g);
 
 }  // namespace tress

@@ -212,10 +212,17 @@ void pilot_vertex(const Bsdf& bsdf, const Light& light, const LightPoint& lp, ui
 
 }  // namespace
 
-void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b, Work& w) const {
+void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b,
+                               std::vector<MisAllocation>& splits) const {
+    const stats::ScopedTimer timer(s_time);
+    pick_splits(m, b, splits);
+}
+
+void Integrator::pick_splits(const LitMaterial& m, const ShadingBatch& b,
+                             std::vector<MisAllocation>& splits) const {
     const int nL = m_settings.samples_override > 0 ? m_settings.samples_override : b.light_samples;
     const int nB = m_settings.samples_override > 0 ? m_settings.samples_override : b.bsdf_samples;
-    w.splits.assign(b.lights.size(),
+    splits.assign(b.lights.size(),
                     {nL, nB, m_settings.strategy == Strategy::mis && nB > 0 && nL > 0
                                  ? LightTable::mis_compensated
                                  : LightTable::full});
@@ -237,7 +244,7 @@ void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b, Work
             });
         }
         const MisAllocation a = allocator.best();
-        w.splits[li] = a;
+        splits[li] = a;
         (a.bsdf_samples == 0 ? s_split_light : a.light_samples == 0 ? s_split_bsdf : s_split_mixed)
             .add(1);
     }
@@ -382,16 +389,46 @@ void Integrator::trace(Work& w, size_t first) const {
                                    w.transmittance.data() + first);
 }
 
+Integrator::Work& Integrator::thread_work() {
+    thread_local Work w;
+    return w;
+}
+
 void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLayout& layout,
                        Color3f* Ci, float* aov) const {
     const stats::ScopedTimer timer(s_time);
-    thread_local Work w;
+    Work& w = thread_work();
     bool lobe_aovs = false;
     for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
     w.reset(b.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
-
     // mis: split each light's budget from a pilot; every strategy: the per-light sample counts.
-    choose_splits(m, b, w);
+    pick_splits(m, b, w.splits);
+    shade_prepared(m, b, layout, Ci, aov, w);
+}
+
+void Integrator::shade_range(const LitMaterial& m, const ShadingBatch& b,
+                             std::span<const MisAllocation> splits, int begin, int end,
+                             const AovLayout& layout, Color3f* Ci, float* aov) const {
+    TRESS_CHECK(begin >= 0 && begin <= end && end <= b.count);
+    TRESS_CHECK_EQ(splits.size(), b.lights.size());
+    const stats::ScopedTimer timer(s_time);
+    // The range as a batch of its own: every per-vertex array starts at `begin`.
+    ShadingBatch r = b;
+    r.count = end - begin;
+    auto from = [begin](auto* p) { return p ? p + begin : p; };
+    r.P = from(b.P), r.N = from(b.N), r.T = from(b.T), r.wo = from(b.wo);
+    r.width = from(b.width), r.tint = from(b.tint), r.id = from(b.id), r.hair = from(b.hair);
+    Work& w = thread_work();
+    bool lobe_aovs = false;
+    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
+    w.reset(r.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+    w.splits.assign(splits.begin(), splits.end());
+    shade_prepared(m, r, layout, Ci, aov, w);
+}
+
+void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
+                                const AovLayout& layout, Color3f* Ci, float* aov,
+                                Work& w) const {
     // Sample every vertex; trace per vertex or, by default, the whole batch at once.
     for (int v = 0; v < b.count; ++v) {
         VertexRange& range = w.vertices[v];

@@ -23,12 +23,15 @@
 // where pdf is the density of the technique that drew wi (light or BSDF / uniform), w its power
 // heuristic weight (1 outside mis), L the light's radiance and n the technique's sample count.
 // For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
+// A grid may also be shaded in pieces (shade_range) with the splits its pilot chose on the whole
+// grid, so deferred shading lights only the vertices the image needs, with shade()'s result.
 // Thread-safety: an Integrator is immutable; shade() may run concurrently on different batches.
 #pragma once
 
 #include "lights/light_list.h"
 #include "shading/bsdf.h"
 #include "shading/hair_params.h"
+#include "shading/mis.h"
 #include "shading/occlusion.h"
 
 #include <optional>
@@ -108,12 +111,29 @@ public:
     /// aov[vertex * layout.stride + offset].
     void shade(const LitMaterial& material, const ShadingBatch& batch, const AovLayout& layout,
                Color3f* Ci, float* aov) const;
+    /// Each light's split of the sample budget, by position in batch.lights: the scene's
+    /// (n_L, n_B), or for mis the split its pilot chooses from the whole batch (shading/mis.h).
+    /// shade() calls it once per batch.
+    void choose_splits(const LitMaterial& material, const ShadingBatch& batch,
+                       std::vector<MisAllocation>& splits) const;
+    /// Deferred shading of a grid in pieces: what shade() writes for vertices [begin, end) of
+    /// `batch`, with `splits` from choose_splits() on the whole batch (so the result of each
+    /// vertex is shade()'s). Ci and aov are indexed from `begin` (Ci[0] is vertex begin's). The
+    /// shadow rays of the range are traced together.
+    void shade_range(const LitMaterial& material, const ShadingBatch& batch,
+                     std::span<const MisAllocation> splits, int begin, int end,
+                     const AovLayout& layout, Color3f* Ci, float* aov) const;
 
 private:
     struct Work;
-    /// Each light's split of the sample budget into work.splits: the scene's (n_L, n_B), or for
-    /// mis the split its pilot chooses (shading/mis.h).
-    void choose_splits(const LitMaterial& material, const ShadingBatch& batch, Work& work) const;
+    /// choose_splits() without its timer (shade() times the whole batch).
+    void pick_splits(const LitMaterial& material, const ShadingBatch& batch,
+                     std::vector<MisAllocation>& splits) const;
+    /// This thread's reused Work (shade() and shade_range() share it).
+    static Work& thread_work();
+    /// Samples, traces and accumulates every vertex of `batch` with work.splits already chosen.
+    void shade_prepared(const LitMaterial& material, const ShadingBatch& batch,
+                        const AovLayout& layout, Color3f* Ci, float* aov, Work& work) const;
     /// Draws vertex v's samples into work (contributions, and their shadow rays).
     template <typename Bsdf>
     void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, Work& work) const;

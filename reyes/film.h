@@ -4,7 +4,9 @@
 // The filter is separable: its two 1-D profiles are tabulated once per render (FilterTable, linear
 // interpolation between 1025 points over each radius, within 1e-6 of the gaussian), and from
 // them the two factors of every sample's weight for the pixel offsets that reach the bucket's own
-// pixels, once per bucket.
+// pixels, once per bucket, four samples at a time. An output pixel then sums the samples of
+// non-zero weight (found from bit masks of the non-zero factors) in the order hider pixel row,
+// column, sample, two output pixels at a time: exactly the sums of the plain loop.
 #pragma once
 
 #include "reyes/filter.h"
@@ -26,9 +28,15 @@ public:
     explicit FilterTable(const PixelFilter& filter);
     float x(float offset) const { return lookup(m_x, m_scale_x, m_radius_x, offset); }
     float y(float offset) const { return lookup(m_y, m_scale_y, m_radius_y, offset); }
+    /// x() and y() of four offsets at once, bit for bit the same values; returns the mask of
+    /// the non-zero ones (bit q for out[q]).
+    int x4(const float offset[4], float out[4]) const;
+    int y4(const float offset[4], float out[4]) const;
 
 private:
     static float lookup(const std::vector<float>& t, float scale, float radius, float offset);
+    static int lookup4(const std::vector<float>& t, float scale, float radius,
+                       const float offset[4], float out[4]);
     std::vector<float> m_x, m_y;
     float m_radius_x, m_radius_y, m_scale_x, m_scale_y;  // scale: table points per pixel
 };

@@ -4,6 +4,8 @@
 #include "reyes/util/stats.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 
 namespace tress {
 
@@ -33,35 +35,41 @@ inline float edge(const Vec2f& a, const Vec2f& b, const Vec2f& p) {
 
 BucketHider::BucketHider(const HiderSettings& settings, int x0, int y0, int x1, int y1)
     : m_settings(settings),
-      m_x0(x0),
-      m_y0(y0),
-      m_x1(x1),
-      m_y1(y1),
       m_sx(std::max(1, settings.samples_x)),
       m_sy(std::max(1, settings.samples_y)),
       m_spp(m_sx * m_sy),
       m_channels(4 + settings.aov_floats) {
+    reset(x0, y0, x1, y1);
+}
+
+void BucketHider::reset(int x0, int y0, int x1, int y1) {
+    m_x0 = x0, m_y0 = y0, m_x1 = x1, m_y1 = y1;
     const int npix = (x1 - x0) * (y1 - y0);
     const int n = npix * m_spp;
     m_pos.resize(n);
     m_z.assign(n, k_infinity);
+    // Hits are read only where m_z is finite: no need to clear them.
     m_hit.resize(n);
     m_value.assign(size_t(n) * m_channels, 0.0f);
     m_pixel_max_z.assign(npix, k_infinity);
-    const int sx = std::max(1, settings.samples_x), sy = std::max(1, settings.samples_y);
+    m_row_max_z.assign(size_t(y1 - y0), k_infinity);
+    m_fragments.clear();
+    m_fragment_hits.clear();
+    m_any_deferred = false;
+    const int sx = m_sx, sy = m_sy;
     // Stratified jitter seeded by the pixel, so a pixel's samples do not depend on the bucket.
     for (int py = y0; py < y1; ++py)
         for (int px = x0; px < x1; ++px) {
-            Pcg32 rng(hash_combine({settings.seed, uint64_t(px), uint64_t(py)}));
+            Pcg32 rng(hash_combine({m_settings.seed, uint64_t(px), uint64_t(py)}));
             for (int s = 0; s < m_spp; ++s) {
                 const int i = s % sx, j = s / sx;
                 m_pos[sample_index(px, py, s)] =
                     Vec2f(px + (i + rng.next_float()) / sx, py + (j + rng.next_float()) / sy);
             }
         }
-    if (settings.background) {
+    if (m_settings.background) {
         for (int k = 0; k < n; ++k) {
-            const Color3f c = settings.background(m_pos[k]);
+            const Color3f c = m_settings.background(m_pos[k]);
             m_value[size_t(k) * m_channels + 0] = c.x;
             m_value[size_t(k) * m_channels + 1] = c.y;
             m_value[size_t(k) * m_channels + 2] = c.z;
@@ -75,9 +83,11 @@ bool BucketHider::occluded(const Bounds2f& raster, float zmin) const {
     const int py0 = std::max(m_y0, static_cast<int>(std::floor(raster.min.y)));
     const int py1 = std::min(m_y1 - 1, static_cast<int>(std::floor(raster.max.y)));
     if (px0 > px1 || py0 > py1) return true;  // covers no sample of this bucket at all
-    for (int py = py0; py <= py1; ++py)
+    for (int py = py0; py <= py1; ++py) {
+        if (m_row_max_z[py - m_y0] < zmin) continue;  // every pixel of the row is nearer
         for (int px = px0; px <= px1; ++px)
             if (!(m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] < zmin)) return false;
+    }
     return true;
 }
 
@@ -85,7 +95,15 @@ void BucketHider::update_pixel_depth(int px, int py) {
     const int base = sample_index(px, py, 0);
     float zmax = 0.0f;
     for (int s = 0; s < m_spp; ++s) zmax = std::max(zmax, m_z[base + s]);
-    m_pixel_max_z[(py - m_y0) * (m_x1 - m_x0) + (px - m_x0)] = zmax;
+    const int width = m_x1 - m_x0;
+    float* row = &m_pixel_max_z[(py - m_y0) * width];
+    const float old = row[px - m_x0];
+    row[px - m_x0] = zmax;
+    // Depths only fall: the row's farthest changes only when this pixel held it.
+    if (old < m_row_max_z[py - m_y0]) return;
+    float rmax = 0.0f;
+    for (int x = 0; x < width; ++x) rmax = std::max(rmax, row[x]);
+    m_row_max_z[py - m_y0] = rmax;
 }
 
 bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0,
@@ -108,6 +126,7 @@ bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const i
 
 void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
     int64_t tests = 0, mps = 0, depth_culled = 0;
+    if (g.deferred) m_any_deferred = true;
     const float fx0 = float(m_x0), fx1 = float(m_x1), fy0 = float(m_y0), fy1 = float(m_y1);
     const int width = m_x1 - m_x0;
     const Vec3f* R = g.raster.data();
@@ -144,6 +163,7 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
             const float zlo = std::min(std::min(ra.z, rb.z), std::min(rc.z, rd.z));
             bool any_live = false;
             for (int py = py0; py <= py1 && !any_live; ++py) {
+                if (m_row_max_z[py - m_y0] < zlo) continue;
                 const float* pz = &m_pixel_max_z[(py - m_y0) * width];
                 for (int px = px0; px <= px1; ++px)
                     if (!(pz[px - m_x0] < zlo)) {
@@ -228,27 +248,39 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
                     const int i0 = std::max(0, sx0 - px * m_sx);
                     const int i1 = std::min(m_sx - 1, sx1 - px * m_sx);
                     const int base = sample_index(px, py, 0);
+                    const Vec2f* pos = m_pos.data() + base;
+                    const float* zs = m_z.data() + base;
                     bool wrote_opaque = false;
                     for (int jj = j0; jj <= j1; ++jj) {
-                        for (int s = jj * m_sx + i0; s <= jj * m_sx + i1; ++s) {
-                            const int si = base + s;
-                            const Vec2f p = m_pos[si];
-                            if (p.x < xmin || p.x > xmax || p.y < ymin || p.y > ymax) continue;
-                            // Behind this sample's opaque hit wherever it is hit (see above).
-                            if (!(zlo < m_z[si])) continue;
-                            ++tests;
-                            for (int t = 0; t < 2; ++t) {
-                                const Setup& st = tri[t];
-                                if (!live[t]) continue;
-                                const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
-                                const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
-                                const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
-                                if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
-                                // The second triangle leaves the shared edge a-c (where its
-                                // barycentric of d is zero) to the first.
-                                if (t == 1 && l2 == 0.0f) continue;
-                                wrote_opaque |= write_hit(g, order, si, st.v, l0, l1, l2);
-                                break;  // a sample lies in at most one of the two triangles
+                        // The row's samples inside the bound and not behind their own opaque
+                        // hit (see above), found without branches, as a bit mask (32 at a time).
+                        for (int ib = i0; ib <= i1; ib += 32) {
+                            const int ie = std::min(i1, ib + 31);
+                            uint32_t mask = 0;
+                            for (int i = ib; i <= ie; ++i) {
+                                const int s = jj * m_sx + i;
+                                const Vec2f p = pos[s];
+                                const bool in = !(p.x < xmin) & !(p.x > xmax) & !(p.y < ymin) &
+                                                !(p.y > ymax) & (zlo < zs[s]);
+                                mask |= uint32_t(in) << (i - ib);
+                                tests += in;
+                            }
+                            for (; mask != 0; mask &= mask - 1) {
+                                const int s = jj * m_sx + ib + std::countr_zero(mask);
+                                const Vec2f p = pos[s];
+                                for (int t = 0; t < 2; ++t) {
+                                    const Setup& st = tri[t];
+                                    if (!live[t]) continue;
+                                    const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
+                                    const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
+                                    const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
+                                    if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
+                                    // The second triangle leaves the shared edge a-c (where its
+                                    // barycentric of d is zero) to the first.
+                                    if (t == 1 && l2 == 0.0f) continue;
+                                    wrote_opaque |= write_hit(g, order, base + s, st.v, l0, l1, l2);
+                                    break;  // a sample lies in at most one of the two triangles
+                                }
                             }
                         }
                     }
@@ -263,6 +295,8 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
 }
 
 void BucketHider::light_visible(const ChunkLighter& lighter) {
+    // Nothing to light (and no hit to look at) unless a deferred grid was sampled.
+    if (!m_any_deferred) return;
     // (grid, chunk) pairs, deduplicated against the last few added (neighbouring samples share
     // them), then sorted: the order chunks are lit in does not change their colours.
     std::vector<std::pair<const ShadedGrid*, int>> need;

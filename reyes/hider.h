@@ -9,7 +9,10 @@
 // samples that the clipped bound overlaps are visited; the samples tested are unchanged. A
 // micropolygon is skipped for a pixel whose samples all hold opaque hits nearer than its nearest
 // vertex (and a sample is not tested when its own hit is): a decision made per pixel from that
-// pixel's samples only, so it is the same in every bucket that holds the pixel.
+// pixel's samples only, so it is the same in every bucket that holds the pixel. The farthest
+// opaque depth is kept per pixel and per row of pixels (rows let both tests skip at once), and a
+// pixel's candidate samples are screened against the bound and their depths without branches
+// (a bit mask) before the triangle tests; none of this changes which samples are tested.
 // Shading is deferred (issue #5): a sample's opaque hit and each transparent fragment keep the
 // grid, the micropolygon triangle's vertex indices and barycentrics, not colours (opacity, which
 // needs no lighting, is interpolated at once). resolve() collects the lighting chunks of the grids
@@ -43,6 +46,9 @@ class BucketHider {
 public:
     /// Samples the pixels [x0, x1) x [y0, y1).
     BucketHider(const HiderSettings& settings, int x0, int y0, int x1, int y1);
+    /// Starts over on the pixels [x0, x1) x [y0, y1), as a new hider with the same settings
+    /// would (keeping the arrays' storage).
+    void reset(int x0, int y0, int x1, int y1);
 
     /// Tests every micropolygon of the grid against the samples; `order` (the leaf's stable id)
     /// breaks depth ties between transparent fragments.
@@ -64,6 +70,8 @@ public:
     /// Floats per resolved sample: R G B A then the AOVs.
     int channels() const { return m_channels; }
     Vec2f sample_position(int px, int py, int s) const { return m_pos[sample_index(px, py, s)]; }
+    /// The positions of pixel (px, py)'s samples, samples_per_pixel() of them in order.
+    const Vec2f* sample_positions(int px, int py) const { return &m_pos[sample_index(px, py, 0)]; }
     /// The resolved value of a sample (valid after resolve()).
     const float* sample_value(int px, int py, int s) const {
         return &m_value[size_t(sample_index(px, py, s)) * m_channels];
@@ -73,7 +81,7 @@ private:
     int sample_index(int px, int py, int s) const {
         return ((py - m_y0) * (m_x1 - m_x0) + (px - m_x0)) * m_spp + s;
     }
-    /// Recomputes the farthest opaque depth over the samples of pixel (px, py).
+    /// Recomputes the farthest opaque depth over the samples of pixel (px, py), and over its row.
     void update_pixel_depth(int px, int py);
     /// Depth-tests the point with barycentrics (l0, l1, l2) of the grid's vertices v against
     /// sample si and stores it (opaque hit or transparent fragment); true when an opaque hit was
@@ -90,12 +98,14 @@ private:
     void light_visible(const ChunkLighter& lighter);
 
     HiderSettings m_settings;
-    int m_x0, m_y0, m_x1, m_y1, m_sx, m_sy, m_spp, m_channels;  // m_sx x m_sy strata per pixel
+    int m_x0 = 0, m_y0 = 0, m_x1 = 0, m_y1 = 0;
+    int m_sx, m_sy, m_spp, m_channels;  // m_sx x m_sy strata per pixel
     std::vector<Vec2f> m_pos;
     std::vector<float> m_z;            // nearest opaque depth per sample
     std::vector<Hit> m_hit;            // opaque hit per sample (valid where m_z is finite)
     std::vector<float> m_value;        // background per sample, then the resolved value
     std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples, kept exact
+    std::vector<float> m_row_max_z;    // farthest of m_pixel_max_z over each row of pixels
     struct Fragment {
         int sample;
         float z;
@@ -106,6 +116,7 @@ private:
         Hit hit;
         Color3f Oi;
     };
+    bool m_any_deferred = false;  // some sampled grid's lighting is deferred
     std::vector<Fragment> m_fragments;
     std::vector<FragmentHit> m_fragment_hits;
 };

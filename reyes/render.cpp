@@ -19,6 +19,7 @@
 #include <chrono>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 namespace tress {
@@ -103,17 +104,45 @@ struct Piece {
 static_assert(k_max_split_depth < 256);
 
 /// A diceable leaf in flight: from the band of buckets where its bound starts to the band where
-/// it ends. It is diced and shaded once (std::call_once), and its grid is freed when the last
-/// bucket it overlaps is done with it. What every bucket visit reads comes first.
+/// it ends. It is diced and shaded once (dice_once), and its grid is freed once every
+/// bucket of its last band up to its last column is done. What every bucket visit reads comes
+/// first.
 struct Leaf {
     /// The grid once it is shaded, for prefetching by a bucket that has not reached the leaf
     /// yet (reading `grid` there would race with the dicing thread).
     std::atomic<const ShadedGrid*> ready{nullptr};
-    std::once_flag once;
+    /// The grid's raster vertices and band bounds (valid once `ready` is set), so a prefetch
+    /// needs no load of the cold grid itself.
+    const void* ready_raster = nullptr;
+    const void* ready_bands = nullptr;
+    std::atomic<int> dice_state{0};  // 0 not diced, 1 being diced, 2 diced (`grid` is final)
     std::shared_ptr<const ShadedGrid> grid;
     Piece piece;
     Vec2i rate;
 };
+
+/// Runs `dice` for the leaf once, whichever bucket asks first; a bucket that finds another
+/// thread dicing it waits until the grid is there. (std::call_once would do, but glibc's makes a
+/// futex-wake system call after every initialisation: one per grid.)
+template <class F>
+void dice_once(Leaf& leaf, F&& dice) {
+    for (;;) {
+        int state = leaf.dice_state.load(std::memory_order_acquire);
+        if (state == 2) return;
+        if (state == 0 &&
+            leaf.dice_state.compare_exchange_strong(state, 1, std::memory_order_acquire)) {
+            try {
+                dice();
+            } catch (...) {
+                leaf.dice_state.store(0, std::memory_order_release);
+                throw;
+            }
+            leaf.dice_state.store(2, std::memory_order_release);
+            return;
+        }
+        std::this_thread::yield();
+    }
+}
 
 /// Leaves in blocks, for the leaves that end in one band: made and freed together, so a leaf
 /// costs no allocation of its own (leaves hold atomics and never move). Not thread-safe.
@@ -133,8 +162,9 @@ public:
         m_used = k_block;
     }
 
-private:
     static constexpr size_t k_block = 256;
+
+private:
     std::vector<std::unique_ptr<Leaf[]>> m_blocks;
     size_t m_used = k_block;
 };
@@ -145,9 +175,10 @@ struct BucketEntry {
     uint64_t order;  // the leaf primitive's stable id: depth ties break by it
     Bounds2f raster;
     Leaf* leaf;
-    // Buckets still to visit the leaf, in a dense array per band (not in the leaf, so a bucket
-    // that culls the leaf does not touch it).
-    std::atomic<int>* refs;
+    // The last band and bucket column the leaf reaches: the bucket there hands the leaf's grid
+    // back to be freed (no per-visit reference count, so a bucket that culls the leaf touches
+    // nothing but this entry).
+    int last_band, last_column;
 };
 
 /// A leaf in flight as the band loop reads it (kept contiguous, so no leaf is touched).
@@ -155,7 +186,6 @@ struct ActiveLeaf {
     BucketEntry entry;
     int col0, col1;  // bucket columns its sample regions overlap
     int last_band;
-    int buckets;     // buckets it overlaps in its bands
 };
 
 /// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
@@ -262,7 +292,8 @@ private:
         Leaf& leaf = out.blocks[size_t(last_band)].add();
         leaf.piece = std::move(piece);
         leaf.rate = rate;
-        out.leaves.push_back({{zmin, order, r, &leaf, nullptr}, cols.x, cols.y, last_band, n});
+        out.leaves.push_back(
+            {{zmin, order, r, &leaf, last_band, cols.y}, cols.x, cols.y, last_band});
     }
 
     const Scene& m_scene;
@@ -372,8 +403,6 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         if (p->attributes().camera_visible)
             pending[0].push_back(Piece{PieceHandle::borrowed(p.get()), 0, 0});
     std::vector<ActiveLeaf> active;  // the leaves whose bands reach the current band
-    std::vector<std::unique_ptr<std::atomic<int>[]>> refs(nby);  // by the band that made them
-    std::vector<int> refs_last(nby, -1);  // the last band a leaf made in that band reaches
     // The leaves over each bucket column of the band, in one part per thread that listed them.
     tbb::enumerable_thread_specific<std::vector<std::vector<BucketEntry>>> column_parts(
         [nbx] { return std::vector<std::vector<BucketEntry>>(nbx); });
@@ -399,30 +428,49 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     film.crop_x0 = cx0;
     film.crop_y0 = cy0;
 
-    std::atomic<int64_t> grid_bytes{0}, peak_grid_bytes{0};
+    std::atomic<int64_t> grid_bytes{0}, peak_grid_bytes{0}, diced{0};
     std::atomic<int> next_bucket{0}, done_buckets{0};
-    auto release = [&](const BucketEntry& e) {
-        if (e.refs->fetch_sub(1) == 1) {
-            Leaf& leaf = *e.leaf;
-            if (leaf.grid) grid_bytes -= static_cast<int64_t>(leaf.grid->memory_bytes());
-            else s_never_diced.add();
-            leaf.ready.store(nullptr, std::memory_order_relaxed);
-            leaf.grid.reset();
-        }
+    // Grids are freed by bucket column: a leaf's grid once every bucket of its last band up to
+    // its last column is done (the band's buckets are taken left to right, so this lags the
+    // last visit by a bucket or two). `to_free[bx]` is written by bucket bx alone, and read by
+    // whichever thread moves `done_prefix` past it (under `done_mutex`).
+    std::mutex done_mutex;
+    std::vector<char> column_done(static_cast<size_t>(nbx), 0);
+    int done_prefix = 0;
+    std::vector<std::vector<Leaf*>> to_free(static_cast<size_t>(nbx));
+    auto free_grid = [&](Leaf& leaf) {
+        if (!leaf.grid) return;
+        grid_bytes -= static_cast<int64_t>(leaf.grid->memory_bytes());
+        leaf.ready.store(nullptr, std::memory_order_relaxed);
+        leaf.grid.reset();
     };
-    auto render_bucket = [&](int bx, int by) {
+    // What a worker loop reuses from bucket to bucket (allocated once per loop, not per bucket).
+    struct Scratch {
+        std::optional<BucketHider> hider;
+        std::vector<BucketEntry> list;
+        std::vector<Leaf*> freeing;
+    };
+    auto render_bucket = [&](int bx, int by, Scratch& scratch) {
         enable_flush_to_zero();
         const int x0 = cx0 + bx * bw, y0 = cy0 + by * bh;
         const int x1 = std::min(x0 + bw, cx1), y1 = std::min(y0 + bh, cy1);
-        BucketHider hider(hs, std::max(x0 - pad_x, 0), std::max(y0 - pad_y, 0),
-                          std::min(x1 + pad_x, camera.xres()), std::min(y1 + pad_y, camera.yres()));
-        std::vector<BucketEntry> list;
+        const int hx0 = std::max(x0 - pad_x, 0), hy0 = std::max(y0 - pad_y, 0);
+        const int hx1 = std::min(x1 + pad_x, camera.xres());
+        const int hy1 = std::min(y1 + pad_y, camera.yres());
+        // One hider per worker loop, reset for each bucket (its arrays are reused).
+        if (scratch.hider) scratch.hider->reset(hx0, hy0, hx1, hy1);
+        else scratch.hider.emplace(hs, hx0, hy0, hx1, hy1);
+        BucketHider& hider = *scratch.hider;
+        std::vector<BucketEntry>& list = scratch.list;
+        list.clear();
         {
             size_t total = 0;
             for (const auto& parts : column_parts) total += parts[bx].size();
             list.reserve(total);
             for (auto& parts : column_parts) {
                 list.insert(list.end(), parts[bx].begin(), parts[bx].end());
+                // Freed, not kept for the next band: kept capacities would add up to more than
+                // the largest band's entries.
                 std::vector<BucketEntry>().swap(parts[bx]);
             }
         }
@@ -432,33 +480,45 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
         });
         int64_t culled = 0;
-        std::vector<BucketEntry> sampled;
-        sampled.reserve(list.size());
+        std::vector<Leaf*>& mine_to_free = to_free[size_t(bx)];
         // time/hide is this loop's time less the dicing and shading done in it (two clock reads
         // per bucket and per grid diced, not per leaf sampled).
         using Clock = std::chrono::steady_clock;
         const Clock::time_point loop_start = Clock::now();
         Clock::duration diced_in_loop{};
+        // Occlusion only grows as the bucket samples (pixel depths only fall), so an entry found
+        // occluded k_ahead entries early is still occluded when it is reached: it is culled then
+        // without a second test, and only the entries still visible ahead have their leaf and
+        // grid prefetched (the leaves come from all over memory; most entries are culled).
+        constexpr size_t k_ahead = 12, k_ring = 16;
+        static_assert(k_ahead < k_ring && (k_ring & (k_ring - 1)) == 0);
+        bool ahead_occluded[k_ring];
+        auto look_ahead = [&](size_t i) {
+            const BucketEntry& a = list[i];
+            const bool occ = hider.occluded(a.raster, a.zmin);
+            ahead_occluded[i & (k_ring - 1)] = occ;
+            if (!occ) __builtin_prefetch(a.leaf);
+        };
+        for (size_t i = 0; i < std::min(k_ahead, list.size()); ++i) look_ahead(i);
         for (size_t k = 0; k < list.size(); ++k) {
             const BucketEntry& e = list[k];
-            // The leaves come from all over memory: fetch the next ones' leaf and grid early (a
-            // grid this bucket has still to visit is alive: the bucket holds a reference).
-            if (k + 2 < list.size()) __builtin_prefetch(&list[k + 2].leaf->ready);
-            if (k + 1 < list.size()) {
-                const ShadedGrid* next = list[k + 1].leaf->ready.load(std::memory_order_acquire);
-                if (next) {
-                    __builtin_prefetch(next);
-                    __builtin_prefetch(next->raster.data());
-                    __builtin_prefetch(next->band_bounds.data());
+            const bool occ_ahead = ahead_occluded[k & (k_ring - 1)];
+            if (k + k_ahead < list.size()) look_ahead(k + k_ahead);
+            // A grid this bucket has still to visit is alive (it is freed after this bucket).
+            if (k + 3 < list.size() && !ahead_occluded[(k + 3) & (k_ring - 1)]) {
+                const Leaf& next = *list[k + 3].leaf;
+                if (const ShadedGrid* g = next.ready.load(std::memory_order_acquire)) {
+                    __builtin_prefetch(g);
+                    __builtin_prefetch(next.ready_raster);
+                    __builtin_prefetch(next.ready_bands);
                 }
             }
-            Leaf& leaf = *e.leaf;
-            if (hider.occluded(e.raster, e.zmin)) {
+            if (occ_ahead || hider.occluded(e.raster, e.zmin)) {
                 ++culled;
-                release(e);
                 continue;
             }
-            std::call_once(leaf.once, [&] {
+            Leaf& leaf = *e.leaf;
+            dice_once(leaf, [&] {
                 const Clock::time_point dice_start = Clock::now();
                 // One grid per thread, reused, so dicing only resizes its arrays (a fresh one if
                 // shading ever lets this thread run another bucket's dicing inside it).
@@ -475,32 +535,30 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 }
                 s_grids.add();
                 s_grid_vertices.add(grid.vertex_count());
+                ++diced;
                 auto shaded = std::make_shared<ShadedGrid>();
                 shade_grid(grid, sctx, *shaded);
                 const int64_t now = grid_bytes += static_cast<int64_t>(shaded->memory_bytes());
                 int64_t peak = peak_grid_bytes.load();
                 while (now > peak && !peak_grid_bytes.compare_exchange_weak(peak, now)) {
                 }
+                leaf.ready_raster = shaded->raster.data();
+                leaf.ready_bands = shaded->band_bounds.data();
                 leaf.ready.store(shaded.get(), std::memory_order_release);
                 leaf.grid = std::move(shaded);
                 if (mine) busy = false;
                 diced_in_loop += Clock::now() - dice_start;
             });
             if (leaf.grid) {
+                // The hider keeps references into the grid (deferred shading) until resolve.
                 hider.sample(*leaf.grid, e.order);
-                // The hider keeps references into the grid (deferred shading): it is released
-                // after resolve.
-                sampled.push_back(e);
-            } else {
-                release(e);
+                if (e.last_band == by && e.last_column == bx) mine_to_free.push_back(&leaf);
             }
         }
         s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(
                             Clock::now() - loop_start - diced_in_loop)
                             .count());
         s_culled_occlusion.add(culled);
-        list.clear();
-        list.shrink_to_fit();
         {
             // time/hide less the lighting resolve asks for (time/shading has it).
             Clock::duration lighting{};
@@ -514,13 +572,24 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                                 Clock::now() - resolve_start - lighting)
                                 .count());
         }
-        for (const BucketEntry& e : sampled) release(e);
-        sampled.clear();
-        sampled.shrink_to_fit();
         {
             const stats::ScopedTimer timer(s_time_filter);
             filter_pixels(hider, film, x0, y0, x1, y1, image);
         }
+        // Done with every grid: free those whose last bucket column is now behind the band's
+        // prefix of finished buckets.
+        std::vector<Leaf*>& freeing = scratch.freeing;
+        freeing.clear();
+        {
+            const std::lock_guard lock(done_mutex);
+            column_done[size_t(bx)] = 1;
+            for (; done_prefix < nbx && column_done[size_t(done_prefix)]; ++done_prefix) {
+                std::vector<Leaf*>& f = to_free[size_t(done_prefix)];
+                freeing.insert(freeing.end(), f.begin(), f.end());
+                std::vector<Leaf*>().swap(f);
+            }
+        }
+        for (Leaf* l : freeing) free_grid(*l);
         s_pixel_samples.add(int64_t(x1 - x0) * (y1 - y0) * hider.samples_per_pixel());
         s_buckets.add();
         const int done = ++done_buckets;
@@ -530,7 +599,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     // The leaves live in their splitting thread's blocks for their last band.
     tbb::enumerable_thread_specific<SplitOutput> locals;
     int64_t leaf_count = 0, waiting = static_cast<int64_t>(pending[0].size()), peak_pieces = 0;
-    int64_t peak_entries = 0;
+    int64_t peak_entries = 0, reaching = 0;
     for (int band = 0; band < nby; ++band) {
         // 1. Split what starts in this band down to diceable leaves; the rest waits.
         {
@@ -546,8 +615,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                                                              locals.local(), &feeder);
                                        });
             });
-            // Each thread's new leaves go to `active` from its own offset, with their reference
-            // counts in one array per band.
+            // Each thread's new leaves go to `active` from its own offset.
             std::vector<SplitOutput*> outs;
             std::vector<size_t> offsets;
             size_t made = 0;
@@ -561,25 +629,15 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 waiting += static_cast<int64_t>(l.later.size());
                 l.later.clear();
             }
-            refs[band] = std::make_unique<std::atomic<int>[]>(made);
-            const size_t first_new = active.size();
-            active.resize(first_new + made);
+            reaching += static_cast<int64_t>(made);
+            active.resize(active.size() + made);
             arena.execute([&] {
                 tbb::parallel_for(size_t(0), outs.size(), [&](size_t t) {
                     SplitOutput& l = *outs[t];
-                    int last = -1;
-                    for (size_t i = 0; i < l.leaves.size(); ++i) {
-                        ActiveLeaf& a = active[offsets[t] + i];
-                        a = l.leaves[i];
-                        a.entry.refs = &refs[band][offsets[t] - first_new + i];
-                        a.entry.refs->store(a.buckets, std::memory_order_relaxed);
-                        last = std::max(last, a.last_band);
-                    }
+                    std::copy(l.leaves.begin(), l.leaves.end(), active.begin() + offsets[t]);
                     l.leaves.clear();
-                    l.last = last;
                 });
             });
-            for (SplitOutput* l : outs) refs_last[band] = std::max(refs_last[band], l->last);
             peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
             // 2. The leaves over each bucket of the band, with what sorting and culling read.
             // One contiguous share of the leaves per thread; each part is sized exactly before
@@ -611,27 +669,32 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         {
             const stats::ScopedTimer timer(s_time_buckets);
             next_bucket = 0;
+            std::fill(column_done.begin(), column_done.end(), 0);
+            done_prefix = 0;
             arena.execute([&] {
                 tbb::parallel_for(0, threads, [&](int) {
-                    for (int bx; (bx = next_bucket++) < nbx;) render_bucket(bx, band);
+                    Scratch scratch;
+                    for (int bx; (bx = next_bucket++) < nbx;) render_bucket(bx, band, scratch);
                 }, tbb::simple_partitioner());
             });
         }
         // 4. Leaves that end in this band are done.
         std::erase_if(active, [&](const ActiveLeaf& a) { return a.last_band <= band; });
-        // Freeing them touches every leaf (cold): in parallel, block by block.
+        // Freeing them touches every leaf (cold): in parallel, block by block (with the grids
+        // no bucket handed back: diced after their last column's bucket had passed them).
         {
             std::vector<std::unique_ptr<Leaf[]>> done;
             for (SplitOutput& l : locals)
                 if (!l.blocks.empty()) l.blocks[size_t(band)].take(done);
             arena.execute([&] {
-                tbb::parallel_for(size_t(0), done.size(), [&](size_t i) { done[i].reset(); });
+                tbb::parallel_for(size_t(0), done.size(), [&](size_t i) {
+                    for (size_t j = 0; j < LeafBlocks::k_block; ++j) free_grid(done[i][j]);
+                    done[i].reset();
+                });
             });
         }
-        // The reference counts made in a band live until every leaf made there is retired.
-        for (int k = 0; k <= band; ++k)
-            if (refs[k] && refs_last[k] <= band) refs[k].reset();
     }
+    s_never_diced.add(reaching - diced.load());
     s_leaves.add(leaf_count);
     s_peak_pieces.add(peak_pieces);
     s_peak_entries.add(peak_entries);

@@ -3,7 +3,9 @@
 # 1920x1080, then on 200,000 strands at the same size to show how peak memory grows.
 # Usage: tests/bench/pipeline_bench.sh [build-dir] [threads]
 # STRANDS="100000 200000" picks the groom sizes; KEEP=dir writes the grooms, scenes and images
-# there and keeps them (for profiling: perf record ... tress render dir/scene100000.rib).
+# there and keeps them (for profiling: perf record ... tress render dir/scene100000.rib). The
+# wall time is the whole command's: it also counts process start-up (printed last) and writing
+# the EXR, which time/load and time/render leave out.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$root/build}
@@ -44,3 +46,7 @@ RIB
     -o "$work/out.exr" --threads "$threads" --stats --no-progress 2>&1 |
     grep -E "micropolygons|vertices shaded|pixel samples|peak|time/|wall|diced|culled" || true
 done
+# What a timed command pays outside time/load and time/render: loading the shared libraries
+# (OpenImageIO and its dependencies) and their static initialisers, before main.
+/usr/bin/time -f "process start-up (tress --help): wall %e s, user %U s, sys %S s" \
+  "$tress" --help > /dev/null

@@ -73,6 +73,10 @@ public:
     Sample finish(const Locus& l) const;
     /// Exact probability that sample() returns texel t (0 outside the map or if invalid).
     double probability(Vec2i t) const;
+    /// The CDF entry pdf(t) reads first (for a prefetch before pdf(); t inside the map).
+    const uint32_t* cell_entry(Vec2i t) const {
+        return &m_cdf[static_cast<size_t>(t.y) * m_padded_width + static_cast<size_t>(t.x)];
+    }
     /// Density per unit solid angle of a direction in texel t: probability / solid angle.
     float pdf(Vec2i t) const {
         const size_t y = static_cast<size_t>(t.y);

@@ -4,6 +4,7 @@
 #include "reyes/util/sampling.h"
 #include "reyes/util/stats.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -199,6 +200,40 @@ bool EnvironmentLight::eval(const LightPoint&, const Vec3f& wi, LightTable table
     out.Le = texel_rgb(t);
     out.pdf = table_for(table).pdf(t);
     return true;
+}
+
+void EnvironmentLight::lookup_n(std::span<const Vec3f> wi, std::span<Lookup> out) const {
+    TRESS_CHECK(wi.size() == out.size());
+    const size_t n = wi.size();
+    if (!(m_fluence > 0.0f) || !has_map()) {
+        const bool lit = m_fluence > 0.0f;
+        const float pdf = lit ? pdf_uniform_sphere() : 0.0f;
+        for (size_t i = 0; i < n; ++i)
+            out[i] = {lit ? m_constant : Color3f(0.0f), pdf, pdf};
+        return;
+    }
+    const EnvTable& compensated = table_for(LightTable::mis_compensated);
+    std::array<Vec2i, k_batch> texels;
+    for (size_t first = 0; first < n; first += k_batch) {
+        const size_t m = std::min<size_t>(k_batch, n - first);
+        // Two passes: every texel and the prefetch of its radiance and both tables' entries,
+        // then the reads, so the fetches of the m directions overlap.
+        for (size_t i = 0; i < m; ++i) {
+            const Vec2i t = m_grid.texel(m_light_from_render * wi[first + i]);
+            texels[i] = t;
+            const float* rgb = texel_data(t);
+            __builtin_prefetch(rgb);
+            __builtin_prefetch(rgb + 2);
+            __builtin_prefetch(m_tables.full.cell_entry(t));
+            __builtin_prefetch(compensated.cell_entry(t));
+        }
+        for (size_t i = 0; i < m; ++i) {
+            Lookup& l = out[first + i];
+            l.Le = texel_rgb(texels[i]);
+            l.pdf_full = m_tables.full.pdf(texels[i]);
+            l.pdf_compensated = compensated.pdf(texels[i]);
+        }
+    }
 }
 
 float EnvironmentLight::importance(const Vec3f&) const { return m_fluence; }

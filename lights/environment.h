@@ -11,7 +11,8 @@
 // looks the texel up again unless the sample lies farther inside its texel than the rounding of
 // the direction can move it (see k_direction_error in environment.cpp). A sample prefetches the
 // CDF line and the radiance of its block together (one DRAM wait instead of two in series);
-// sample_n() draws a shading point's samples with all their fetches in flight at once.
+// sample_n() draws a shading point's samples with all their fetches in flight at once, and
+// lookup_n() answers the mis pilot's eval(full) and pdf(compensated) of many directions the same way.
 // Axis convention: lights/latlong.h. Thread-safety: immutable after construction.
 #pragma once
 
@@ -49,6 +50,17 @@ public:
     float pdf(const LightPoint& lp, const Vec3f& wi, LightTable table) const override;
     bool eval(const LightPoint& lp, const Vec3f& wi, LightTable table,
               LightHit& out) const override;
+    /// What the mis pilot asks of a direction (shading/mis.h): the radiance and full-table pdf
+    /// of eval(lp, wi, LightTable::full) and pdf(lp, wi, LightTable::mis_compensated).
+    struct Lookup {
+        Color3f Le{0.0f};
+        float pdf_full = 0.0f;
+        float pdf_compensated = 0.0f;
+    };
+    /// lookup_n: out[i] is, bit for bit, what eval(lp, wi[i], full) and pdf(lp, wi[i],
+    /// mis_compensated) report (out.size() == wi.size()); the memory fetches of up to k_batch
+    /// directions are in flight at once (the pilot's single calls each wait for DRAM).
+    void lookup_n(std::span<const Vec3f> wi, std::span<Lookup> out) const;
     /// The fluence: integral of luminance over the sphere (W m^-2 scale, not a power).
     float power() const override { return m_fluence; }
     float importance(const Vec3f& p) const override;

@@ -34,6 +34,7 @@
 #include "shading/mis.h"
 #include "shading/occlusion.h"
 
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -100,6 +101,10 @@ public:
     /// scene's split (n_L light + n_B BSDF samples, compensated table) under mis, i.e. session 2's
     /// estimator, for before/after comparisons in one process. Process-wide; default true.
     static void override_mis_pilot(bool enabled);
+    /// Benchmarks and tests only: false makes every Integrator constructed from now on run the
+    /// session-4 mis pilot on each grid's own vertices instead of the pilots shared by grids of
+    /// the same cell (shading/mis.h, "Shared pilot"). Process-wide; default true.
+    static void override_pilot_sharing(bool shared);
 
     Strategy strategy() const { return m_settings.strategy; }
     /// Writes Ci (outgoing radiance towards wo) for every vertex, and the AOVs of `layout` into
@@ -121,6 +126,7 @@ public:
 
 private:
     struct Work;
+    static bool pilot_sharing_default();
     /// choose_splits() without its timer (shade() times the whole batch).
     void pick_splits(const LitMaterial& material, const ShadingBatch& batch,
                      std::vector<MisAllocation>& splits) const;
@@ -139,6 +145,9 @@ private:
     const OcclusionScene* m_occlusion;
     IntegratorSettings m_settings;
     bool m_pilot = true;
+    bool m_shared_pilot = pilot_sharing_default();
+    /// The shared mis pilots, one per key, each computed once from its key (shading/mis.h).
+    std::shared_ptr<SharedPilots> m_pilots = std::make_shared<SharedPilots>();
 };
 
 }  // namespace tress

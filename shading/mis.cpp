@@ -1,11 +1,15 @@
-// The pilot-driven split of the `mis` strategy's samples (shading/mis.h has the derivation).
+// The pilot-driven split of the `mis` strategy's samples and the pilots shared between grids
+// (shading/mis.h has the derivation).
 #include "shading/mis.h"
+
+#include "reyes/util/hash.h"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 namespace tress {
 
@@ -58,6 +62,86 @@ MisAllocation MisAllocator::best() const {
     for (int i = 0; i < m_count; ++i)
         if (m_moment[i] < m_moment[best]) best = i;
     return m_candidates[best];
+}
+
+namespace {
+
+/// Octahedral coordinates in [-1, 1]^2 of a unit direction, and back.
+Vec2f octahedral(const Vec3f& d) {
+    const float l1 = std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
+    Vec2f p(d.x / l1, d.y / l1);
+    if (d.z < 0.0f)
+        p = Vec2f((1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f),
+                  (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f));
+    return p;
+}
+Vec3f from_octahedral(Vec2f p) {
+    Vec3f d(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
+    if (d.z < 0.0f) {
+        d.x = (1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f);
+        d.y = (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f);
+    }
+    return glm::normalize(d);
+}
+
+}  // namespace
+
+uint32_t octahedral_cell(const Vec3f& d, int bins) {
+    const Vec2f p = octahedral(d);
+    auto index = [bins](float c) {
+        const float f = (c * 0.5f + 0.5f) * float(bins);
+        return !(f >= 0.0f) ? 0 : f < float(bins) ? int(f) : bins - 1;  // NaN: 0
+    };
+    return uint32_t(index(p.y) * bins + index(p.x));
+}
+
+Vec3f octahedral_cell_centre(uint32_t cell, int bins) {
+    const float x = (float(cell % uint32_t(bins)) + 0.5f) / float(bins);
+    const float y = (float(cell / uint32_t(bins)) + 0.5f) / float(bins);
+    return from_octahedral(Vec2f(2.0f * x - 1.0f, 2.0f * y - 1.0f));
+}
+
+uint64_t PilotKey::hash() const {
+    uint64_t h = hash_combine({uint64_t(light), uint64_t(n_light), uint64_t(n_bsdf),
+                               uint64_t(kind), frame, view, position, uint64_t(uint32_t(depth))});
+    for (const uint32_t m : material) h = mix64(h ^ (m + 0x9e3779b97f4a7c15ull));
+    return h;
+}
+
+struct SharedPilots::Impl {
+    struct Entry {
+        std::once_flag once;
+        MisAllocation split;
+    };
+    struct KeyHash {
+        size_t operator()(const PilotKey& k) const { return size_t(k.hash()); }
+    };
+    struct Shard {
+        mutable std::mutex mutex;
+        std::unordered_map<PilotKey, std::unique_ptr<Entry>, KeyHash> entries;
+    };
+    static constexpr size_t k_shards = 16;
+    std::array<Shard, k_shards> shards;
+};
+
+SharedPilots::SharedPilots() : m_impl(std::make_unique<Impl>()) {}
+SharedPilots::~SharedPilots() = default;
+
+SharedPilots::Slot SharedPilots::slot(const PilotKey& key) {
+    Impl::Shard& shard = m_impl->shards[(key.hash() >> 7) % Impl::k_shards];
+    const std::lock_guard<std::mutex> lock(shard.mutex);
+    std::unique_ptr<Impl::Entry>& e = shard.entries[key];
+    if (!e) e = std::make_unique<Impl::Entry>();
+    return {&e->once, &e->split};
+}
+
+size_t SharedPilots::size() const {
+    size_t n = 0;
+    for (const Impl::Shard& shard : m_impl->shards) {
+        const std::lock_guard<std::mutex> lock(shard.mutex);
+        n += shard.entries.size();
+    }
+    return n;
 }
 
 }  // namespace tress

@@ -19,12 +19,25 @@
 // uses, so the choice changes the variance, never the expectation. Ties (a grid the light does
 // not reach) keep the scene's split (n_L, n_B) on the compensated table, the strategy's
 // behaviour without a pilot. The estimate itself keeps the power heuristic weights.
-// Thread-safety: a MisAllocator is a value used by one thread.
+// Shared pilot (Integrator::choose_splits, session 5): the pilot belongs to a cell, not a grid.
+// A grid's key is its light, budget, material parameters and the octahedral cells of its middle
+// vertex's tangent (surface: normal) and view direction, plus, for lights not at infinity, the
+// cell of its position (direction from the camera, log distance). The first grid of a cell runs
+// the cell's pilot once (std::call_once), from the key alone: the material without per-vertex
+// tint at the cells' centre directions and position, so every grid of the cell gets the same
+// split whichever grid, thread or bucket asks first. Its samples are seeded by the key and are
+// independent of any estimate's, so the estimate stays unbiased; the cell only decides which
+// vertices the pilot's second moments describe.
+// Thread-safety: a MisAllocator is a value used by one thread; SharedPilots may be used from any
+// number of threads.
 #pragma once
 
 #include "lights/light.h"
 
 #include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 
 namespace tress {
@@ -71,6 +84,58 @@ private:
     std::array<MisAllocation, k_max_candidates> m_candidates{};
     std::array<double, k_max_candidates> m_moment{};
     int m_count = 0, m_default = 0, m_samples = 0;
+};
+
+/// The cell (0 ... bins^2 - 1) of direction d on a bins x bins octahedral map (Engelhardt and
+/// Dachsbacher 2008); a zero or non-finite d falls in cell 0.
+uint32_t octahedral_cell(const Vec3f& d, int bins);
+/// The unit direction at the centre of an octahedral_cell().
+Vec3f octahedral_cell_centre(uint32_t cell, int bins);
+
+/// What a shared pilot is a function of (Integrator::choose_splits fills it): the light, the
+/// budget, the material's parameters as bit patterns (so NaN keys compare equal), the cells of
+/// the frame (hair tangent or surface normal) and view directions and, for lights not at
+/// infinity, the position's cell (octahedral cell of the direction from the camera, octave).
+struct PilotKey {
+    static constexpr int k_material_words = 19;  ///< HairParams' floats (the integrator asserts it)
+    int light = 0, n_light = 0, n_bsdf = 0, kind = 0;
+    std::array<uint32_t, k_material_words> material{};
+    uint32_t frame = 0, view = 0, position = 0;
+    int32_t depth = 0;
+    bool operator==(const PilotKey&) const = default;
+    /// A well-mixed hash of every field (also the pilot's sample-stream id).
+    uint64_t hash() const;
+};
+
+/// The shared pilots of one render: for each key, the split run(key) returns, computed once, by
+/// the first caller, and then returned to every caller.
+class SharedPilots {
+public:
+    SharedPilots();
+    ~SharedPilots();
+    SharedPilots(const SharedPilots&) = delete;
+    SharedPilots& operator=(const SharedPilots&) = delete;
+
+    /// The key's split; run(key) must be a function of the key alone (then the result does not
+    /// depend on which caller or thread came first).
+    template <typename Run>
+    MisAllocation get(const PilotKey& key, Run&& run) {
+        const Slot s = slot(key);
+        std::call_once(*s.once, [&] { *s.split = run(key); });
+        return *s.split;
+    }
+    /// Keys seen so far (for tests).
+    size_t size() const;
+
+private:
+    struct Slot {
+        std::once_flag* once;
+        MisAllocation* split;
+    };
+    /// The key's entry, created on first use (a sharded map under mutexes; stable addresses).
+    Slot slot(const PilotKey& key);
+    struct Impl;
+    std::unique_ptr<Impl> m_impl;
 };
 
 }  // namespace tress

@@ -8,6 +8,8 @@
 // recorded rays through plain rtcOccluded1 and rtcOccluded1M calls (no filter) and through the
 // occlusion scene's own query (filter, skip keys). Counters, seconds per render unless named:
 //   shading, integrator, rays_traced   the render's stage times (one thread)
+//   pilot                              time/mis pilot: choosing the mis splits (in integrator)
+//   pilots_run, pilot_lookups          shared pilots computed, and grid-light pairs that asked
 //   embree1, embree1M, tress_query     the same rays replayed: plain Embree, the scene's query
 //   shading/embree                     the ratio (target <= 1.7), against the faster
 //                                      plain replay
@@ -19,7 +21,8 @@
 // per vertex, 2 one rtcOccluded1 per ray (those two only with SHADING_BENCH_ALL_BATCHING=1); the
 // second the occlusion scene: 0 the session-2 flat Bezier curves at Embree's fixed rate of 4, 1
 // the default OcclusionBuildOptions, 2 rate 8, 3-7 (with SHADING_BENCH_ALL_OCCLUDERS=1) build
-// quality low / high, ROBUST, COMPACT, linear chords (each variant records its own rays). Run:
+// quality low / high, ROBUST, COMPACT, linear chords (each variant records its own rays); the
+// third the mis pilot: 1 shared between grids (default), 0 the session-4 pilot per grid. Run:
 //   build-occ/tests/shading_stage_bench --benchmark_repetitions=3
 // SHADING_BENCH_RES overrides the image size (default 200), SHADING_BENCH_SAMPLES the light and
 // BSDF samples per light (default 8 each).
@@ -122,19 +125,22 @@ struct Bench {
     ShadowRayRecorder recorder;
 };
 
-Bench& bench(bool environment, int variant) {
-    static Bench* benches[2][k_variants] = {};
-    Bench*& b = benches[environment ? 1 : 0][variant];
+Bench& bench(bool environment, int variant, bool shared_pilot) {
+    static Bench* benches[2][k_variants][2] = {};
+    Bench*& b = benches[environment ? 1 : 0][variant][shared_pilot ? 1 : 0];
     if (b) return *b;
     b = new Bench;
     const Scene scene = load(environment);
-    // The recorded render uses the default batching: the rays are the same for every batching.
+    // The recorded render uses the default batching: the rays are the same for every batching
+    // (not for every pilot: each pilot records its own).
     OcclusionScene::override_build_options(occluder_options(variant));
+    Integrator::override_pilot_sharing(shared_pilot);
     ShadowRayRecorder::install(&b->recorder);
     RenderSettings rs;
     rs.threads = 1;
     render(scene, rs);
     ShadowRayRecorder::install(nullptr);
+    Integrator::override_pilot_sharing(true);
     OcclusionScene::override_build_options(std::nullopt);
     if (!b->recorder.has_scene() || b->recorder.rays().empty()) std::abort();
     return *b;
@@ -159,18 +165,21 @@ double stat_seconds(const std::map<std::string, stats::Value>& snap, const char*
 
 void BM_ShadingStage(benchmark::State& state, bool environment) {
     const int variant = static_cast<int>(state.range(1));
-    Bench& b = bench(environment, variant);
+    const bool shared_pilot = state.range(2) != 0;
+    Bench& b = bench(environment, variant, shared_pilot);
     const auto batching = static_cast<RayBatching>(state.range(0));
-    state.SetLabel(variant_name(variant));
-    double shading = 0, integrator = 0, rays_time = 0, embree1 = 0, embree1m = 0, query = 0;
+    state.SetLabel(std::string(variant_name(variant)) +
+                   (shared_pilot ? "" : ", session-4 pilot per grid"));
+    double shading = 0, integrator = 0, pilot = 0, rays_time = 0, embree1 = 0, embree1m = 0, query = 0;
     double cpu_shading = 0, cpu_embree1 = 0, cpu_embree1m = 0;
-    int64_t rays = 0, occluded_plain = 0;
+    int64_t rays = 0, occluded_plain = 0, pilots_run = 0, pilot_lookups = 0;
     std::vector<Color3f> results(b.recorder.rays().size());
     for (auto _ : state) {
         state.PauseTiming();
         const Scene scene = load(environment);
         state.ResumeTiming();
         Integrator::override_batching(batching);
+        Integrator::override_pilot_sharing(shared_pilot);
         OcclusionScene::override_build_options(occluder_options(variant));
         stats::reset();
         RenderSettings rs;
@@ -182,6 +191,7 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         const double cpu_render = process_cpu_seconds() - c0;
         OcclusionScene::override_build_options(std::nullopt);
         Integrator::override_batching(std::nullopt);
+        Integrator::override_pilot_sharing(true);
         const auto snap = stats::snapshot();
         shading += stat_seconds(snap, "time/shading");
         // CPU seconds of shading: the render's CPU time split by the stage's share of its wall
@@ -189,8 +199,15 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
         cpu_shading += cpu_render * stat_seconds(snap, "time/shading") /
                        std::max(wall_render, 1e-9);
         integrator += stat_seconds(snap, "time/integrator");
+        pilot += stat_seconds(snap, "time/mis pilot");
         rays_time += stat_seconds(snap, "time/shadow rays");
         rays += snap.at("integrator/shadow rays cast").value;
+        auto count = [&](const char* name) {
+            auto it = snap.find(name);
+            return it == snap.end() ? int64_t{0} : it->second.value;
+        };
+        pilots_run += count("integrator/mis pilots run");
+        pilot_lookups += count("integrator/mis pilot look-ups (grid and light)");
         // The same rays through Embree alone, then through the scene's own query.
         auto t0 = std::chrono::steady_clock::now();
         c0 = process_cpu_seconds();
@@ -210,6 +227,7 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
     auto avg = [&](double x) { return benchmark::Counter(x / n); };
     state.counters["shading"] = avg(shading);
     state.counters["integrator"] = avg(integrator);
+    state.counters["pilot"] = avg(pilot);
     state.counters["rays_traced"] = avg(rays_time);
     state.counters["embree1"] = avg(embree1);
     state.counters["embree1M"] = avg(embree1m);
@@ -220,19 +238,24 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
     state.counters["cpu_ratio"] = cpu_shading / std::max(std::min(cpu_embree1, cpu_embree1m), 1e-9);
     state.counters["Mrays/s"] = rays / std::max(shading, 1e-9) * 1e-6;
     state.counters["rays"] = double(rays) / n;
+    state.counters["pilots_run"] = double(pilots_run) / n;
+    state.counters["pilot_lookups"] = double(pilot_lookups) / n;
     state.counters["recorded"] = double(b.recorder.rays().size());
     state.counters["occluded_plain"] =
         double(occluded_plain) / std::max<double>(1.0, double(b.recorder.rays().size()));
 }
 
 // Grid batching with occluder variants 0-2 (3-7 with SHADING_BENCH_ALL_OCCLUDERS=1);
-// SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and per-ray batching (default occluders).
+// SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and per-ray batching (default occluders). The third
+// argument is the mis pilot: 1 the shared pilots (default), 0 the session-4 pilot on each grid's
+// own vertices (Integrator::override_pilot_sharing), run on the default occluders for the
+// before/after ratio in one process.
 void stage_args(benchmark::internal::Benchmark* b) {
-    b->ArgNames({"batching", "occluders"});
-    b->Args({0, 0})->Args({0, 1})->Args({0, 2});
+    b->ArgNames({"batching", "occluders", "shared_pilot"});
+    b->Args({0, 0, 1})->Args({0, 1, 0})->Args({0, 1, 1})->Args({0, 2, 1});
     if (std::getenv("SHADING_BENCH_ALL_OCCLUDERS"))
-        for (int v = 3; v < k_variants; ++v) b->Args({0, v});
-    if (std::getenv("SHADING_BENCH_ALL_BATCHING")) b->Args({1, 1})->Args({2, 1});
+        for (int v = 3; v < k_variants; ++v) b->Args({0, v, 1});
+    if (std::getenv("SHADING_BENCH_ALL_BATCHING")) b->Args({1, 1, 1})->Args({2, 1, 1});
     b->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 }
 

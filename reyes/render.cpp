@@ -344,6 +344,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         else log::warning("unknown strategy \"{}\"; using mis", options.strategy);
         is.seed = options.seed;
         is.samples_override = options.light_samples_override;
+        is.shadow_roulette = options.shadow_roulette;
         integrator = std::make_unique<Integrator>(scene.lights, occlusion.get(), is);
         sctx.integrator = integrator.get();
     }

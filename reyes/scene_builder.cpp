@@ -98,6 +98,26 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
     }
 }
 
+// Option "tress" "float shadowroulette" (shading/shadow_roulette.h): a bad value is a located
+// error and keeps the default.
+void parse_roulette_option(const rib::Request& r, Diagnostics& diag, float& fraction) {
+    const rib::Param* p = r.params.find("shadowroulette");
+    if (!p) return;
+    if (p->floats.size() != 1 || p->decl.type == rib::ValueType::string) {
+        diag.error(p->loc, r.name, "\"shadowroulette\" must be one number");
+        return;
+    }
+    const float f = p->floats[0];
+    if (!(f >= 0.0f) || !std::isfinite(f)) {
+        diag.error(p->loc, r.name,
+                   fmt::format("shadowroulette {} must be a non-negative fraction of the vertex's "
+                               "mean unshadowed sample contribution (0: off)",
+                               f));
+        return;
+    }
+    fraction = f;
+}
+
 }  // namespace
 
 SceneBuilder::SceneBuilder(Scene& scene, Diagnostics& diagnostics, rib::Reader& reader,
@@ -340,6 +360,7 @@ bool SceneBuilder::handle_option(const rib::Request& r) {
             if (auto s = r.params.get_int("seed")) opt.seed = static_cast<uint64_t>(*s);
             if (auto s = r.params.get_int("pixelseed")) opt.pixel_seed = static_cast<uint64_t>(*s);
             parse_occlusion_options(r, m_diag, opt.occlusion);
+            parse_roulette_option(r, m_diag, opt.shadow_roulette);
         } else if (name == "searchpath") {
             for (const rib::Param& p : r.params.all()) p.used = true;  // the reader uses them
         } else {

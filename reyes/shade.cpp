@@ -5,6 +5,7 @@
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 
@@ -17,6 +18,7 @@ const stats::Counter s_shaded_vertices("shading/vertices shaded");
 const stats::Counter s_unlit("shading/lit grids without lights (black)");
 const stats::Counter s_shade_time("time/shading", stats::Kind::time_ns);
 const stats::Counter s_chunks_lit("shading/lighting chunks lit");
+const stats::Counter s_lighting_calls("shading/lighting calls (one ray stream each)");
 const stats::Counter s_chunks_skipped("shading/lighting chunks never lit (hidden)");
 const stats::Counter s_deferred_grids("shading/lit grids deferred");
 const stats::Counter s_pilot_skipped("shading/lit grids never lit (no pilot run)");
@@ -65,7 +67,9 @@ struct DeferredLighting {
     /// The mis splits, chosen once on the whole batch by the first chunk lit.
     std::once_flag pilot_once;
     std::vector<MisAllocation> splits;
-    std::unique_ptr<std::once_flag[]> once;  ///< per chunk
+    /// Per chunk: k_unlit, k_lighting (claimed by a thread) or k_lit (Ci and AOVs written).
+    std::unique_ptr<std::atomic<uint8_t>[]> state;
+    static constexpr uint8_t k_unlit = 0, k_lighting = 1, k_lit = 2;
     std::atomic<int> lit{0};
 
     ~DeferredLighting() {
@@ -93,19 +97,22 @@ struct DeferredLighting {
         return (P.capacity() + N.capacity() + T.capacity() + wo.capacity()) * sizeof(Vec3f) +
                width.capacity() * sizeof(float) + tint.capacity() * sizeof(Color3f) +
                ids.capacity() * sizeof(uint64_t) + hair.capacity() * sizeof(HairParams) +
-               size_t(chunks) * sizeof(std::once_flag) + sizeof(*this);
+               size_t(chunks) * sizeof(std::atomic<uint8_t>) + sizeof(*this);
     }
-    /// Lights chunk c into g (under its once flag).
-    void light(const ShadedGrid& g, int c);
+    /// Lights the given chunks into g: claims the unlit ones, lights them in one integrator call
+    /// (runs of consecutive chunks as ranges, one shadow-ray stream) and waits for those another
+    /// thread is lighting.
+    void light(const ShadedGrid& g, std::span<const int> chunks);
     /// Lights the whole grid with one Integrator::shade() call (the path before deferral).
     void light_whole(const ShadedGrid& g) const;
-    /// Stores the colours and lighting AOVs of shading points [first, first + m) into g.
+    /// Stores the colours and lighting AOVs of shading points [first, first + m) into g, from
+    /// entries [from, from + m) of Ci and aov.
     void store(const ShadedGrid& g, int first, int m, const std::vector<Color3f>& Ci,
-               const std::vector<float>& aov) const;
+               const std::vector<float>& aov, int from = 0) const;
 };
 
 void DeferredLighting::store(const ShadedGrid& g, int first, int m, const std::vector<Color3f>& Ci,
-                             const std::vector<float>& aov) const {
+                             const std::vector<float>& aov, int from) const {
     const int nu = g.nu, stride = ctx->aov_floats;
     auto put = [&](int vertex, int k) {
         g.Ci[vertex] = Ci[k];
@@ -116,10 +123,10 @@ void DeferredLighting::store(const ShadedGrid& g, int first, int m, const std::v
     for (int k = 0; k < m; ++k) {
         const int point = first + k;
         if (centre_line) {
-            put(point * nu, k);
-            put(point * nu + 1, k);
+            put(point * nu, from + k);
+            put(point * nu + 1, from + k);
         } else {
-            put(point, k);
+            put(point, from + k);
         }
     }
 }
@@ -134,38 +141,77 @@ void DeferredLighting::light_whole(const ShadedGrid& g) const {
     store(g, 0, b.count, Ci, aov);
 }
 
-void DeferredLighting::light(const ShadedGrid& g, int c) {
-    std::call_once(once[c], [&] {
+void DeferredLighting::light(const ShadedGrid& g, std::span<const int> wanted) {
+    // Claim: a chunk moves from unlit to lighting once, so it is lit by exactly one thread;
+    // chunks another thread holds are waited for at the end.
+    thread_local std::vector<int> claimed, busy;
+    claimed.clear();
+    busy.clear();
+    for (int c : wanted) {
+        uint8_t expected = k_unlit;
+        if (state[c].compare_exchange_strong(expected, k_lighting, std::memory_order_acquire))
+            claimed.push_back(c);
+        else if (expected == k_lighting)
+            busy.push_back(c);
+    }
+    if (!claimed.empty()) {
         const stats::ScopedTimer timer(s_shade_time);
         const ShadingBatch b = batch();
         std::call_once(pilot_once, [&] { ctx->integrator->choose_splits(material, b, splits); });
-        const int r0 = c * chunk_rows, r1 = std::min(r0 + chunk_rows, rows);
-        const int begin = r0 * points_per_row, end = r1 * points_per_row;
-        const int m = end - begin, stride = ctx->aov_floats;
+        // Runs of consecutive chunks as shading-point ranges. A vertex's colour does not depend
+        // on which others are lit with it (its samples and rays are its own), so it is the one
+        // a chunk-by-chunk lighting or shade() on the whole grid gives.
+        std::sort(claimed.begin(), claimed.end());
+        thread_local std::vector<Integrator::Range> ranges;
+        ranges.clear();
+        int m = 0;
+        for (int c : claimed) {
+            const int begin = c * chunk_rows * points_per_row;
+            const int end = std::min((c + 1) * chunk_rows, rows) * points_per_row;
+            if (!ranges.empty() && ranges.back().end == begin) ranges.back().end = end;
+            else ranges.push_back({begin, end});
+            m += end - begin;
+        }
+        const int stride = ctx->aov_floats;
         // The integrator's AOVs go to a scratch record; only its slots are copied, so the
         // geometric AOVs written at dicing stay.
         thread_local std::vector<Color3f> Ci;
         thread_local std::vector<float> aov;
         Ci.assign(size_t(m), Color3f(0.0f));
         aov.assign(size_t(m) * stride, 0.0f);
-        ctx->integrator->shade_range(material, b, splits, begin, end, ctx->lighting, Ci.data(),
-                                     stride ? aov.data() : nullptr);
-        store(g, begin, m, Ci, aov);
-        lit.fetch_add(1, std::memory_order_relaxed);
-        s_chunks_lit.add();
-    });
+        ctx->integrator->shade_ranges(material, b, splits, ranges, ctx->lighting, Ci.data(),
+                                      stride ? aov.data() : nullptr);
+        int k = 0;
+        for (const Integrator::Range& r : ranges) {
+            store(g, r.begin, r.end - r.begin, Ci, aov, k);
+            k += r.end - r.begin;
+        }
+        for (int c : claimed) {
+            state[c].store(k_lit, std::memory_order_release);
+            state[c].notify_all();
+        }
+        lit.fetch_add(static_cast<int>(claimed.size()), std::memory_order_relaxed);
+        s_chunks_lit.add(static_cast<int64_t>(claimed.size()));
+        s_lighting_calls.add();
+    }
+    for (int c : busy)
+        for (uint8_t v = state[c].load(std::memory_order_acquire); v != k_lit;
+             v = state[c].load(std::memory_order_acquire))
+            state[c].wait(v, std::memory_order_acquire);
 }
 
 int lighting_chunk_count(const ShadedGrid& g) { return g.deferred ? g.deferred->chunks : 0; }
 
 void light_chunks(const ShadedGrid& g, std::span<const int> chunks) {
     if (!g.deferred) return;
-    for (int c : chunks) g.deferred->light(g, c);
+    g.deferred->light(g, chunks);
 }
 
 void light_all_chunks(const ShadedGrid& g) {
     if (!g.deferred) return;
-    for (int c = 0; c < g.deferred->chunks; ++c) g.deferred->light(g, c);
+    std::vector<int> all(size_t(g.deferred->chunks));
+    for (int c = 0; c < g.deferred->chunks; ++c) all[size_t(c)] = c;
+    g.deferred->light(g, all);
 }
 
 bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out) {
@@ -348,7 +394,8 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
             d->rows = grid.nv;
             d->chunk_rows = std::max(1, ctx.chunk_rows);
             d->chunks = (d->rows + d->chunk_rows - 1) / d->chunk_rows;
-            d->once = std::make_unique<std::once_flag[]>(size_t(d->chunks));
+            d->state = std::make_unique<std::atomic<uint8_t>[]>(size_t(d->chunks));
+            for (int c = 0; c < d->chunks; ++c) d->state[c].store(DeferredLighting::k_unlit);
             out.chunk_rows = d->chunk_rows;
             out.deferred = std::move(d);
             break;

@@ -3,9 +3,11 @@
 // opacity, Surface "constant" and emitter colours and the geometric AOVs. A lit grid keeps, in
 // its DeferredLighting, the vertex data the integrator reads (not the Grid), and is lit later, in
 // fixed chunks of rows of vertices, by light_chunks() for the chunks a bucket's visible samples
-// need: each chunk once (std::call_once), with the mis splits its pilot chose once on the whole
-// grid (Integrator::choose_splits), so a vertex's colour is the same whichever bucket asks first
-// and equals what one shade() call on the whole grid writes. Lit materials are handed to the
+// need: each chunk once (a thread claims it atomically; the chunks one call claims are lit
+// together, runs of consecutive chunks as ranges of one Integrator::shade_ranges() call with one
+// shadow-ray stream), with the mis splits its pilot chose once on the whole grid
+// (Integrator::choose_splits), so a vertex's colour is the same whichever bucket asks first and
+// equals what one shade() call on the whole grid writes. Lit materials are handed to the
 // shading/ integrator as ShadingBatch views.
 // Thread-safety: shade_grid() may run concurrently on different grids, light_chunks()
 // concurrently on any grids and chunks.
@@ -36,8 +38,8 @@ struct AovSpec {
 /// light_<handle>). Returns false for an unknown name.
 bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out);
 
-/// A lit grid's state until it is freed: what the integrator reads, the mis splits and one once
-/// flag per chunk (defined in shade.cpp).
+/// A lit grid's state until it is freed: what the integrator reads, the mis splits and one
+/// atomic state per chunk (defined in shade.cpp).
 struct DeferredLighting;
 
 /// What the hider needs of a shaded grid.
@@ -45,8 +47,9 @@ struct ShadedGrid {
     int nu = 0, nv = 0;
     uint64_t grid_id = 0;
     std::vector<Vec3f> raster;   ///< raster x, y and camera depth z per vertex
-    /// Colour (not premultiplied) per vertex. Lit grids: written by light_chunks() under each
-    /// chunk's once flag (hence mutable), valid for a vertex only after its chunk is lit.
+    /// Colour (not premultiplied) per vertex. Lit grids: written by light_chunks() by the one
+    /// thread that claimed the chunk (hence mutable), valid for a vertex only after its chunk
+    /// is lit.
     mutable std::vector<Color3f> Ci;
     std::vector<Color3f> Oi;     ///< opacity per vertex; empty when the grid is opaque
     /// aov_stride floats per vertex; the lighting AOVs of a lit grid are written with Ci.
@@ -106,8 +109,9 @@ void shade_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out);
 /// Number of lighting chunks of a grid (0 unless it is deferred).
 int lighting_chunk_count(const ShadedGrid& g);
 
-/// Lights the given chunks of a deferred grid (each once, whichever thread asks first; a call
-/// returns when they are all lit); nothing for a grid that is not deferred.
+/// Lights the given chunks of a deferred grid (each once, whichever thread asks first; the
+/// unlit ones in one integrator call; a call returns when they are all lit); nothing for a grid
+/// that is not deferred.
 void light_chunks(const ShadedGrid& g, std::span<const int> chunks);
 
 /// Lights every chunk of a deferred grid.

@@ -7,6 +7,7 @@
 #include "shading/lambert.h"
 #include "shading/mis.h"
 #include "shading/sampler.h"
+#include "shading/shadow_roulette.h"
 
 #include <algorithm>
 #include <atomic>
@@ -20,6 +21,7 @@ const stats::Counter s_vertices("integrator/vertices lit");
 const stats::Counter s_light_samples("integrator/light samples");
 const stats::Counter s_bsdf_samples("integrator/bsdf samples");
 const stats::Counter s_rays("integrator/shadow rays cast");
+const stats::Counter s_rays_roulette("integrator/shadow rays skipped: russian roulette");
 const stats::Counter s_rays_unneeded("integrator/shadow rays not needed (no occluders or shadows off)");
 const stats::Counter s_skip_zero("integrator/samples skipped: zero contribution");
 const stats::Counter s_skip_miss("integrator/samples skipped: direction misses the light");
@@ -77,8 +79,14 @@ Evaluated from_sample(const BsdfSample& bs) {
 struct Pending {
     Color3f c;      // weighted, unoccluded contribution
     int light;
-    bool shadowed;  // a ray must be traced
+    bool shadowed;  // needs a shadow ray (traced unless the roulette dropped it)
+    // The sample's index in its vertex and light (BSDF samples: k_bsdf_sample_bit | i), for
+    // the roulette's random number.
+    uint32_t sample;
+    // The roulette's weight of the shadowed result: 1 / p when traced, 0 when dropped (no ray).
+    float weight = 1.0f;
 };
+constexpr uint32_t k_bsdf_sample_bit = 0x80000000u;
 
 /// A vertex's slice of the batch's contributions and its sample counts.
 struct VertexRange {
@@ -100,7 +108,7 @@ struct Integrator::Work {
     std::vector<Vec2f> light_u;             // one vertex's light-sample numbers (sample_n)
     std::vector<LightSample> light_samples;  // and its samples
     bool want_lobes = false;
-    int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0;
+    int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0, dropped = 0;
     double max_weight = 0.0, max_contribution = 0.0;
 
     void reset(int count, bool lobes_wanted) {
@@ -109,7 +117,7 @@ struct Integrator::Work {
         rays.clear();
         vertices.assign(size_t(count), VertexRange{});
         want_lobes = lobes_wanted;
-        zero = miss = unreachable = nonfinite = black = 0;
+        zero = miss = unreachable = nonfinite = black = dropped = 0;
         max_weight = max_contribution = 0.0;
     }
 };
@@ -243,10 +251,11 @@ void Integrator::pick_splits(const LitMaterial& m, const ShadingBatch& b,
 }
 
 template <typename Bsdf>
-void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, Work& w) const {
+void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, int k,
+                               Work& w) const {
     const Strategy strategy = m_settings.strategy;
     const Vec3f p = b.P[v];
-    VertexRange& range = w.vertices[v];
+    VertexRange& range = w.vertices[k];
     const size_t first_ray = w.rays.size();
     auto shadow_ray = [&](const Vec3f& wi, float distance) {
         if constexpr (std::is_same_v<Bsdf, SadeghiHair>)
@@ -270,7 +279,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
         const bool shadowed = light.casts_shadows() && m_occlusion != nullptr;
         // Keeps one sample: mis_weight / pdf is its estimator weight, n its technique's count.
         auto add = [&](const Evaluated& e, const Color3f& L, float mis_weight, float pdf, int n,
-                       const Vec3f& wi, float distance) {
+                       const Vec3f& wi, float distance, uint32_t sample) {
             const float s = e.cos_term * (mis_weight / (pdf * float(n)));
             const Color3f c = e.f * L * s;
             if (!is_finite(c)) {
@@ -280,7 +289,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
             w.max_weight = std::max(w.max_weight, double(luminance(e.f)) * e.cos_term *
                                                       mis_weight / pdf);
             w.max_contribution = std::max(w.max_contribution, double(luminance(c)));
-            w.pending.push_back({c, j, shadowed});
+            w.pending.push_back({c, j, shadowed, sample});
             if (w.want_lobes) {
                 std::array<Color3f, k_hair_lobe_count>& lobes = w.lobes.emplace_back();
                 for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] = e.lobes[k] * L * s;
@@ -317,7 +326,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
                     ++w.zero;
                     continue;
                 }
-                add(e, ls.Li, mw, ls.pdf, n, ls.wi, ls.distance);
+                add(e, ls.Li, mw, ls.pdf, n, ls.wi, ls.distance, uint32_t(i));
             }
         }
         // BSDF (or uniform) samples; the light is found along the sampled direction.
@@ -361,11 +370,42 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, W
                     ++w.zero;
                     continue;
                 }
-                add(e, hit.Le, mw, bs.pdf, n, bs.wi, hit.distance);
+                add(e, hit.Le, mw, bs.pdf, n, bs.wi, hit.distance,
+                    k_bsdf_sample_bit | uint32_t(i));
             }
         }
     }
+    if (m_settings.shadow_roulette > 0.0f && w.rays.size() > first_ray)
+        roulette(b.id[v], range.first, first_ray, w);
     range.rays = static_cast<uint32_t>(w.rays.size() - first_ray);
+}
+
+void Integrator::roulette(uint64_t id, size_t first, size_t first_ray, Work& w) const {
+    double sum = 0.0;
+    int count = 0;
+    for (size_t i = first; i < w.pending.size(); ++i)
+        if (w.pending[i].shadowed) sum += double(luminance(w.pending[i].c)), ++count;
+    const double t = roulette_threshold(double(m_settings.shadow_roulette), sum, count);
+    if (!(t > 0.0)) return;
+    // Rays are in pending order: keep the survivors' rays, packed.
+    size_t ray = first_ray, kept = first_ray;
+    for (size_t i = first; i < w.pending.size(); ++i) {
+        Pending& pd = w.pending[i];
+        if (!pd.shadowed) continue;
+        const double p = roulette_probability(double(luminance(pd.c)), t);
+        const size_t r = ray++;
+        if (p < 1.0) {
+            if (!(roulette_uniform(m_settings.seed, id, pd.light, pd.sample) < p)) {
+                pd.weight = 0.0f;
+                ++w.dropped;
+                continue;
+            }
+            pd.weight = float(1.0 / p);
+        }
+        if (kept != r) w.rays[kept] = w.rays[r];
+        ++kept;
+    }
+    w.rays.resize(kept);
 }
 
 void Integrator::trace(Work& w, size_t first) const {
@@ -395,48 +435,63 @@ void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLay
     w.reset(b.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
     // mis: split each light's budget from a pilot; every strategy: the per-light sample counts.
     pick_splits(m, b, w.splits);
-    shade_prepared(m, b, layout, Ci, aov, w);
+    const Range all{0, b.count};
+    shade_prepared(m, b, std::span<const Range>(&all, 1), layout, Ci, aov, w);
 }
 
 void Integrator::shade_range(const LitMaterial& m, const ShadingBatch& b,
                              std::span<const MisAllocation> splits, int begin, int end,
                              const AovLayout& layout, Color3f* Ci, float* aov) const {
-    TRESS_CHECK(begin >= 0 && begin <= end && end <= b.count);
+    const Range range{begin, end};
+    shade_ranges(m, b, splits, std::span<const Range>(&range, 1), layout, Ci, aov);
+}
+
+void Integrator::shade_ranges(const LitMaterial& m, const ShadingBatch& b,
+                              std::span<const MisAllocation> splits,
+                              std::span<const Range> ranges, const AovLayout& layout, Color3f* Ci,
+                              float* aov) const {
     TRESS_CHECK_EQ(splits.size(), b.lights.size());
+    int count = 0, previous_end = 0;
+    for (const Range& r : ranges) {
+        TRESS_CHECK(r.begin >= previous_end && r.begin <= r.end && r.end <= b.count);
+        previous_end = r.end;
+        count += r.end - r.begin;
+    }
     const stats::ScopedTimer timer(s_time);
-    // The range as a batch of its own: every per-vertex array starts at `begin`.
-    ShadingBatch r = b;
-    r.count = end - begin;
-    auto from = [begin](auto* p) { return p ? p + begin : p; };
-    r.P = from(b.P), r.N = from(b.N), r.T = from(b.T), r.wo = from(b.wo);
-    r.width = from(b.width), r.tint = from(b.tint), r.id = from(b.id), r.hair = from(b.hair);
     Work& w = thread_work();
     bool lobe_aovs = false;
     for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
-    w.reset(r.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+    w.reset(count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
     w.splits.assign(splits.begin(), splits.end());
-    shade_prepared(m, r, layout, Ci, aov, w);
+    shade_prepared(m, b, ranges, layout, Ci, aov, w);
 }
 
 void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
-                                const AovLayout& layout, Color3f* Ci, float* aov,
-                                Work& w) const {
-    // Sample every vertex; trace per vertex or, by default, the whole batch at once.
-    for (int v = 0; v < b.count; ++v) {
-        VertexRange& range = w.vertices[v];
-        range.first = static_cast<uint32_t>(w.pending.size());
-        const size_t first_ray = w.rays.size();
-        range.black = !with_bsdf(m, b, v, [&](const auto& bsdf) { sample_vertex(bsdf, b, v, w); });
-        w.black += range.black;
-        range.end = static_cast<uint32_t>(w.pending.size());
-        if (m_settings.batching != RayBatching::grid) trace(w, first_ray);
-    }
+                                std::span<const Range> ranges, const AovLayout& layout,
+                                Color3f* Ci, float* aov, Work& w) const {
+    // Sample every vertex (k: packed index, v: index in the batch); trace per vertex or, by
+    // default, all of them at once.
+    int k = 0;
+    for (const Range& r : ranges)
+        for (int v = r.begin; v < r.end; ++v, ++k) {
+            VertexRange& range = w.vertices[k];
+            range.first = static_cast<uint32_t>(w.pending.size());
+            const size_t first_ray = w.rays.size();
+            range.black =
+                !with_bsdf(m, b, v, [&](const auto& bsdf) { sample_vertex(bsdf, b, v, k, w); });
+            w.black += range.black;
+            range.end = static_cast<uint32_t>(w.pending.size());
+            if (m_settings.batching != RayBatching::grid) trace(w, first_ray);
+        }
     if (m_settings.batching == RayBatching::grid) trace(w, 0);
 
-    // Accumulate: rays are in pending order.
+    // Accumulate: rays are in pending order; a sample the roulette dropped has no ray and
+    // weight 0, a survivor's transmittance is scaled by its weight 1 / p (so the beauty, lobe
+    // and per-light sums share it; the unshadowed estimate does not).
     size_t ray = 0;
     int64_t unneeded = 0;
-    for (int v = 0; v < b.count; ++v) {
+    const int count = static_cast<int>(w.vertices.size());
+    for (int v = 0; v < count; ++v) {
         const VertexRange& range = w.vertices[v];
         Ci[v] = Color3f(0.0f);
         if (range.black) continue;
@@ -446,12 +501,15 @@ void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
         for (uint32_t i = range.first; i < range.end; ++i) {
             const Pending& pd = w.pending[i];
             Color3f T(1.0f);
-            if (pd.shadowed) T = w.transmittance[ray++];
-            else ++unneeded;
+            if (pd.shadowed) {
+                T = pd.weight > 0.0f ? w.transmittance[ray++] * pd.weight : Color3f(0.0f);
+            } else {
+                ++unneeded;
+            }
             total += pd.c * T;
             unshadowed += pd.c;
             if (w.want_lobes)
-                for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] += w.lobes[i][k] * T;
+                for (int l = 0; l < k_hair_lobe_count; ++l) lobes[l] += w.lobes[i][l] * T;
             if (out && !layout.per_light.empty() && layout.per_light[pd.light] >= 0) {
                 float* dst = out + layout.per_light[pd.light];
                 const Color3f c = pd.c * T;
@@ -465,7 +523,7 @@ void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
         };
         if (m.kind == LitMaterial::Kind::hair) {
             if (w.want_lobes)
-                for (int k = 0; k < k_hair_lobe_count; ++k) put(layout.lobe[k], lobes[k]);
+                for (int l = 0; l < k_hair_lobe_count; ++l) put(layout.lobe[l], lobes[l]);
         } else {
             put(layout.diffuse, total);
         }
@@ -481,11 +539,12 @@ void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
         light_samples += r.light_samples;
         bsdf_samples += r.bsdf_samples;
     }
-    s_vertices.add(b.count);
+    s_vertices.add(count);
     s_light_samples.add(light_samples);
     s_bsdf_samples.add(bsdf_samples);
     if (!w.rays.empty()) s_rays.add(static_cast<int64_t>(w.rays.size()));
     if (unneeded) s_rays_unneeded.add(unneeded);
+    if (w.dropped) s_rays_roulette.add(w.dropped);
     if (w.zero) s_skip_zero.add(w.zero);
     if (w.miss) s_skip_miss.add(w.miss);
     if (w.unreachable) s_skip_unreachable.add(w.unreachable);

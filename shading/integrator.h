@@ -14,7 +14,10 @@
 // technique. Shadow rays that would carry nothing are never cast. Lights do not occlude each other.
 // The shadow rays of a whole batch (one grid) are traced together, in vertex order, after every
 // vertex has been sampled (docs/occlusion.md has the measurements against one call per vertex
-// and one rtcOccluded1 per ray).
+// and one rtcOccluded1 per ray). Optionally (IntegratorSettings::shadow_roulette), a vertex's
+// samples whose unshadowed contribution is small beside its mean play Russian roulette for their
+// shadow ray (shading/shadow_roulette.h): unbiased, the survivors weighted by 1 / p in the beauty
+// and the lobe and per-light AOVs alike, the unshadowed AOV untouched.
 //
 // Statistics: besides counts and times, two maxima over every sample the estimator keeps (before
 // shadowing, MIS weight included):
@@ -23,8 +26,9 @@
 // where pdf is the density of the technique that drew wi (light or BSDF / uniform), w its power
 // heuristic weight (1 outside mis), L the light's radiance and n the technique's sample count.
 // For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
-// A grid may also be shaded in pieces (shade_range) with the splits its pilot chose on the whole
-// grid, so deferred shading lights only the vertices the image needs, with shade()'s result.
+// A grid may also be shaded in pieces (shade_range, or several at once with one ray stream:
+// shade_ranges) with the splits its pilot chose on the whole grid, so deferred shading lights
+// only the vertices the image needs, with shade()'s result.
 // Thread-safety: an Integrator is immutable; shade() may run concurrently on different batches.
 #pragma once
 
@@ -53,6 +57,11 @@ struct IntegratorSettings {
     uint64_t seed = 0;
     int samples_override = 0;  ///< --light-samples: n_L = n_B = this when > 0
     RayBatching batching = RayBatching::grid;
+    /// Shadow-ray Russian roulette (shading/shadow_roulette.h): a sample whose unshadowed
+    /// luminance is below `shadow_roulette` times the mean of its vertex's shadowed samples is
+    /// traced with probability luminance / threshold and weighted by its inverse; 0: off.
+    /// Option "tress" "float shadowroulette".
+    float shadow_roulette = 0.0f;
 };
 
 /// What one lit material is.
@@ -118,6 +127,16 @@ public:
     void shade_range(const LitMaterial& material, const ShadingBatch& batch,
                      std::span<const MisAllocation> splits, int begin, int end,
                      const AovLayout& layout, Color3f* Ci, float* aov) const;
+    /// A piece [begin, end) of a batch's vertices.
+    struct Range {
+        int begin = 0, end = 0;
+    };
+    /// shade_range() for several pieces at once (ascending, disjoint), their shadow rays traced
+    /// in one stream: Ci and aov hold the pieces' vertices back to back in range order. Each
+    /// vertex's result is shade_range()'s (and shade()'s) bit for bit.
+    void shade_ranges(const LitMaterial& material, const ShadingBatch& batch,
+                      std::span<const MisAllocation> splits, std::span<const Range> ranges,
+                      const AovLayout& layout, Color3f* Ci, float* aov) const;
 
 private:
     struct Work;
@@ -126,12 +145,19 @@ private:
                      std::vector<MisAllocation>& splits) const;
     /// This thread's reused Work (shade() and shade_range() share it).
     static Work& thread_work();
-    /// Samples, traces and accumulates every vertex of `batch` with work.splits already chosen.
+    /// Samples, traces and accumulates the vertices of `ranges` of `batch` with work.splits
+    /// already chosen (work.vertices, Ci and aov packed in range order).
     void shade_prepared(const LitMaterial& material, const ShadingBatch& batch,
-                        const AovLayout& layout, Color3f* Ci, float* aov, Work& work) const;
-    /// Draws vertex v's samples into work (contributions, and their shadow rays).
+                        std::span<const Range> ranges, const AovLayout& layout, Color3f* Ci,
+                        float* aov, Work& work) const;
+    /// Draws vertex v's samples into work (contributions, and their shadow rays), as packed
+    /// vertex k of work.vertices; then plays the shadow-ray roulette on them.
     template <typename Bsdf>
-    void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, Work& work) const;
+    void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, int k,
+                       Work& work) const;
+    /// The shadow-ray roulette on the samples of vertex `id` from pending index `first` and ray
+    /// index `first_ray` on: drops or reweights them and removes the dropped samples' rays.
+    void roulette(uint64_t id, size_t first, size_t first_ray, Work& work) const;
     /// Traces work's rays from index `first` on.
     void trace(Work& work, size_t first) const;
 

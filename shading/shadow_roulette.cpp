@@ -1,0 +1,32 @@
+// Russian roulette of shadow rays by unshadowed contribution: the threshold, the probability and
+// the hashed random number (shading/shadow_roulette.h has the rule and its references).
+#include "shading/shadow_roulette.h"
+
+#include "reyes/util/hash.h"
+
+#include <algorithm>
+
+namespace tress {
+
+namespace {
+/// Distinguishes the roulette's hash from the sample streams' (shading/sampler.h).
+constexpr uint64_t k_roulette_stream = 0x726f756c65747465ull;  // "roulette"
+}  // namespace
+
+double roulette_threshold(double fraction, double sum, int count) {
+    if (!(fraction > 0.0) || count <= 0 || !(sum > 0.0)) return 0.0;
+    return fraction * (sum / double(count));
+}
+
+double roulette_probability(double y, double t) {
+    if (!(t > 0.0) || !(y > 0.0) || y >= t) return 1.0;
+    return std::max(y / t, k_roulette_min_probability);
+}
+
+double roulette_uniform(uint64_t seed, uint64_t vertex_id, int light, uint32_t sample) {
+    const uint64_t h = hash_combine(
+        {k_roulette_stream, seed, vertex_id, static_cast<uint64_t>(light), uint64_t(sample)});
+    return static_cast<double>(h >> 11) * 0x1p-53;
+}
+
+}  // namespace tress

@@ -1,0 +1,307 @@
+// Shadow-ray Russian roulette (shading/shadow_roulette.h, IntegratorSettings::shadow_roulette,
+// Option "tress" "float shadowroulette"). At the integrator: hair vertices under two rect lights
+// behind a comb of strands (partial shadows), the same samples with the roulette off and on
+// (same seed, so only the roulette differs): the paired differences average to zero within a
+// bound derived from their own spread (a missing 1/p weight, or p = y/t not clamped to 1, biases
+// the estimate down by many of those bounds), the unshadowed AOV is bit for bit unchanged, the
+// lobe and per-light AOVs still sum to the beauty, and traced + skipped rays = the rays without
+// the roulette. In renders: the image is the same for 1 and 2 threads and with deferred or whole-
+// grid lighting, and differs from roulette off; the option's bad values are located errors.
+#include "integration_helpers.h"
+
+#include "lights/light_list.h"
+#include "lights/rect.h"
+#include "reyes/util/hash.h"
+#include "shading/integrator.h"
+#include "shading/occlusion.h"
+#include "shading/shadow_roulette.h"
+
+#include <cstring>
+#include <map>
+
+namespace tress::test {
+namespace {
+
+int64_t counter(const std::string& name) {
+    const auto s = stats::snapshot();
+    const auto it = s.find(name);
+    return it == s.end() ? 0 : it->second.value;
+}
+
+constexpr const char* k_rays = "integrator/shadow rays cast";
+constexpr const char* k_skipped = "integrator/shadow rays skipped: russian roulette";
+
+/// Two rect lights above the plane y = 0 and a comb of opaque strands between (y = 1.2) that
+/// shadows part of every light's solid angle; N hair vertices on the plane.
+struct Bench {
+    LightList lights;
+    std::unique_ptr<OcclusionScene> occlusion;
+    std::vector<Vec3f> P, T, wo;
+    std::vector<float> width;
+    std::vector<uint64_t> ids;
+    std::vector<int> light_indices{0, 1};
+    AovLayout layout;
+    LitMaterial material;
+
+    explicit Bench(int n) {
+        std::vector<std::unique_ptr<Light>> ls;
+        ls.push_back(std::make_unique<RectLight>(Vec3f(-1.5f, 3.0f, -1.0f), Vec3f(2, 0, 0),
+                                                 Vec3f(0, 0, 2), Vec3f(0, -1, 0),
+                                                 Color3f(4.0f, 3.5f, 3.0f), false));
+        ls.push_back(std::make_unique<RectLight>(Vec3f(1.0f, 2.0f, -0.5f), Vec3f(1, 0, 0),
+                                                 Vec3f(0, 0, 1), Vec3f(0, -1, 0),
+                                                 Color3f(1.0f, 2.0f, 6.0f), false));
+        ls[0]->set_name("a");
+        ls[1]->set_name("b");
+        lights = LightList(std::move(ls));
+        OccluderSet set;
+        for (int s = 0; s < 12; ++s) {
+            OccluderSet::Curves c;
+            c.id = uint64_t(s + 1);
+            const float z = -1.2f + 0.2f * float(s);
+            for (int k = 0; k < 4; ++k)
+                c.cvs.emplace_back(-2.0f + 4.0f * float(k) / 3.0f, 1.2f, z, 0.04f);
+            set.curves.push_back(std::move(c));
+        }
+        std::string error;
+        occlusion = OcclusionScene::build(set, &error);
+        EXPECT_TRUE(error.empty()) << error;
+        Pcg32 rng(7);
+        for (int v = 0; v < n; ++v) {
+            P.emplace_back(2.0f * rng.next_float() - 1.0f, 0.0f, 2.0f * rng.next_float() - 1.0f);
+            const float a = 6.2831853f * rng.next_float();
+            T.emplace_back(std::cos(a), 0.3f * rng.next_float(), std::sin(a));
+            T.back() = glm::normalize(T.back());
+            wo.push_back(glm::normalize(Vec3f(0.2f, 0.5f, -1.0f)));
+            width.push_back(0.01f);
+            ids.push_back(mix64(uint64_t(v) + 1000));
+        }
+        material.kind = LitMaterial::Kind::hair;
+        material.hair = resolve(HairArtistParams{});
+        // Lobes 0..3, unshadowed, per light a and b.
+        layout.stride = 21;
+        layout.lobe = {0, 3, 6, 9};
+        layout.unshadowed = 12;
+        layout.per_light = {15, 18};
+    }
+    ShadingBatch batch() const {
+        ShadingBatch b;
+        b.count = static_cast<int>(P.size());
+        b.P = P.data(), b.T = T.data(), b.wo = wo.data(), b.width = width.data();
+        b.id = ids.data();
+        b.lights = light_indices;
+        b.light_samples = b.bsdf_samples = 8;
+        return b;
+    }
+    struct Result {
+        std::vector<Color3f> Ci;
+        std::vector<float> aov;
+        int64_t rays = 0, skipped = 0;
+    };
+    Result shade(uint64_t seed, float roulette) const {
+        IntegratorSettings s;
+        s.seed = seed;
+        s.shadow_roulette = roulette;
+        const Integrator integrator(lights, occlusion.get(), s);
+        const ShadingBatch b = batch();
+        Result r;
+        r.Ci.assign(size_t(b.count), Color3f(0.0f));
+        r.aov.assign(size_t(b.count) * layout.stride, 0.0f);
+        stats::reset();
+        integrator.shade(material, b, layout, r.Ci.data(), r.aov.data());
+        r.rays = counter(k_rays);
+        r.skipped = counter(k_skipped);
+        return r;
+    }
+};
+
+Color3f at(const std::vector<float>& aov, int stride, int v, int offset) {
+    const float* p = &aov[size_t(v) * stride + offset];
+    return {p[0], p[1], p[2]};
+}
+
+TEST(ShadowRoulette, ProbabilityIsClampedAndOffIsOne) {
+    EXPECT_EQ(roulette_threshold(0.0, 10.0, 4), 0.0);
+    EXPECT_DOUBLE_EQ(roulette_threshold(0.5, 10.0, 4), 1.25);
+    EXPECT_EQ(roulette_probability(0.3, 0.0), 1.0);   // off
+    EXPECT_EQ(roulette_probability(2.0, 1.0), 1.0);   // above the threshold: always traced
+    EXPECT_DOUBLE_EQ(roulette_probability(0.25, 1.0), 0.25);
+    EXPECT_EQ(roulette_probability(0.0, 1.0), 1.0);   // cannot be ranked: traced
+    EXPECT_EQ(roulette_probability(1e-30, 1.0), k_roulette_min_probability);
+    // The hash: in [0, 1), uniform (mean and the fraction below 1/4 over 10^5 samples).
+    double sum = 0.0;
+    int below = 0;
+    for (uint32_t i = 0; i < 100000; ++i) {
+        const double u = roulette_uniform(3, 12345, int(i % 3), i);
+        ASSERT_GE(u, 0.0);
+        ASSERT_LT(u, 1.0);
+        sum += u;
+        below += u < 0.25;
+    }
+    EXPECT_NEAR(sum / 1e5, 0.5, 5.0 * std::sqrt(1.0 / 12.0 / 1e5));
+    EXPECT_NEAR(below / 1e5, 0.25, 5.0 * std::sqrt(0.25 * 0.75 / 1e5));
+}
+
+TEST(ShadowRoulette, UnbiasedAgainstRouletteOffWithTheSameSamples) {
+    const Bench bench(1500);
+    for (float fraction : {0.25f, 1.0f, 4.0f}) {
+        double sum = 0.0, sum2 = 0.0, reference = 0.0;
+        int64_t n = 0, rays_on = 0, rays_off = 0, skipped = 0;
+        for (uint64_t seed = 0; seed < 6; ++seed) {
+            const Bench::Result off = bench.shade(seed, 0.0f);
+            const Bench::Result on = bench.shade(seed, fraction);
+            EXPECT_EQ(off.skipped, 0);
+            EXPECT_EQ(on.rays + on.skipped, off.rays) << "seed " << seed;
+            rays_on += on.rays, rays_off += off.rays, skipped += on.skipped;
+            for (size_t v = 0; v < off.Ci.size(); ++v) {
+                ASSERT_TRUE(is_finite(on.Ci[v]));
+                const double d = double(luminance(on.Ci[v])) - double(luminance(off.Ci[v]));
+                sum += d, sum2 += d * d, reference += luminance(off.Ci[v]);
+                ++n;
+                // The shadow-free estimate does not see the roulette.
+                const Color3f u_on = at(on.aov, bench.layout.stride, int(v), 12);
+                const Color3f u_off = at(off.aov, bench.layout.stride, int(v), 12);
+                ASSERT_EQ(std::memcmp(&u_on, &u_off, sizeof(Color3f)), 0) << "vertex " << v;
+            }
+        }
+        const double mean = sum / double(n);
+        const double sd = std::sqrt(std::max(sum2 / double(n) - mean * mean, 0.0));
+        const double bound = 4.5 * sd / std::sqrt(double(n));
+        EXPECT_LT(std::abs(mean), bound) << "fraction " << fraction << ": mean difference " << mean
+                                         << " (estimate " << reference / double(n) << ")";
+        // The roulette did something, and the bound is tight beside the estimate.
+        EXPECT_GT(skipped, rays_off / 10) << "fraction " << fraction;
+        EXPECT_LT(bound, 0.03 * reference / double(n)) << "fraction " << fraction;
+        EXPECT_GT(rays_on, 0);
+    }
+}
+
+TEST(ShadowRoulette, AovsSumToTheBeauty) {
+    const Bench bench(400);
+    const Bench::Result r = bench.shade(11, 1.0f);
+    ASSERT_GT(r.skipped, 0);
+    const int stride = bench.layout.stride;
+    for (size_t v = 0; v < r.Ci.size(); ++v) {
+        Color3f lobes(0.0f);
+        for (int k = 0; k < k_hair_lobe_count; ++k)
+            lobes += at(r.aov, stride, int(v), bench.layout.lobe[k]);
+        const Color3f lights = at(r.aov, stride, int(v), 15) + at(r.aov, stride, int(v), 18);
+        for (int c = 0; c < 3; ++c) {
+            const float tol = 1e-5f * std::max(1.0f, r.Ci[v][c]);
+            EXPECT_NEAR(lights[c], r.Ci[v][c], tol) << "vertex " << v;
+            EXPECT_NEAR(lobes[c], r.Ci[v][c], 1e-4f * std::max(1.0f, r.Ci[v][c]))
+                << "vertex " << v;
+        }
+    }
+}
+
+TEST(ShadowRoulette, RangesAndBatchingGiveTheSameColours) {
+    // shade_ranges over pieces and per-vertex ray batching write shade()'s colours bit for bit.
+    const Bench bench(64);
+    IntegratorSettings s;
+    s.seed = 5;
+    s.shadow_roulette = 1.0f;
+    const Integrator integrator(bench.lights, bench.occlusion.get(), s);
+    const ShadingBatch b = bench.batch();
+    std::vector<Color3f> whole(64), pieces(64);
+    integrator.shade(bench.material, b, AovLayout{}, whole.data(), nullptr);
+    std::vector<MisAllocation> splits;
+    integrator.choose_splits(bench.material, b, splits);
+    const std::vector<Integrator::Range> ranges{{0, 5}, {9, 30}, {31, 64}};
+    integrator.shade_ranges(bench.material, b, splits, ranges, AovLayout{}, pieces.data(),
+                            nullptr);
+    int k = 0;
+    for (const Integrator::Range& r : ranges)
+        for (int v = r.begin; v < r.end; ++v, ++k)
+            EXPECT_EQ(std::memcmp(&pieces[k], &whole[v], sizeof(Color3f)), 0) << "vertex " << v;
+    Integrator::override_batching(RayBatching::vertex);
+    const Integrator per_vertex(bench.lights, bench.occlusion.get(), s);
+    Integrator::override_batching(std::nullopt);
+    std::vector<Color3f> pv(64);
+    per_vertex.shade(bench.material, b, AovLayout{}, pv.data(), nullptr);
+    EXPECT_EQ(std::memcmp(pv.data(), whole.data(), 64 * sizeof(Color3f)), 0);
+}
+
+Image render_with(const std::string& rib, int threads, bool defer) {
+    Diagnostics diag;
+    diag.set_print(false);
+    Scene scene;
+    EXPECT_TRUE(load_scene_string(rib, "roulette.rib", {}, diag, scene));
+    RenderSettings settings;
+    settings.threads = threads;
+    settings.defer_lighting = defer;
+    return render(scene, settings);
+}
+
+bool identical(const Image& a, const Image& b) {
+    return a.pixels.size() == b.pixels.size() &&
+           std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)) == 0;
+}
+
+TEST(ShadowRoulette, RenderIsDeterministicForThreadsAndDeferral) {
+    const std::string base = hair_scene(rect_light(6.0f, 1.0f) + studio_dome(), 32, 40, 4, 2);
+    auto with = [&](const char* fraction) {
+        std::string rib = base;
+        rib.insert(rib.find("WorldBegin"),
+                   fmt::format("Option \"tress\" \"float shadowroulette\" [{}]\n", fraction));
+        return rib;
+    };
+    const std::string rib = with("1");
+    stats::reset();
+    const Image one = render_with(rib, 1, true);
+    const int64_t skipped = counter(k_skipped);
+    EXPECT_GT(skipped, 0);
+    EXPECT_EQ(nonfinite_contributions(), 0);
+    stats::reset();
+    const Image two = render_with(rib, 2, true);
+    EXPECT_EQ(counter(k_skipped), skipped);
+    EXPECT_TRUE(identical(one, two));
+    EXPECT_TRUE(identical(one, render_with(rib, 2, false)));
+    // Without the option: the default (RenderOptions::k_default_shadow_roulette).
+    stats::reset();
+    render_with(base, 1, true);
+    if (RenderOptions::k_default_shadow_roulette > 0.0f) EXPECT_GT(counter(k_skipped), 0);
+    else EXPECT_EQ(counter(k_skipped), 0);
+    stats::reset();
+    const Image off = render_with(with("0"), 2, true);
+    EXPECT_EQ(counter(k_skipped), 0);
+    EXPECT_FALSE(identical(one, off));
+    EXPECT_NEAR(channel_sum(one, 0), channel_sum(off, 0), 0.02 * channel_sum(off, 0));
+}
+
+std::vector<std::string> load_messages(const std::string& option, float* fraction) {
+    Diagnostics diag;
+    diag.set_print(false);
+    Scene scene;
+    load_scene_string("Option \"tress\" " + option + "\nWorldBegin\nWorldEnd\n", "t.rib", {},
+                      diag, scene);
+    *fraction = scene.options.shadow_roulette;
+    std::vector<std::string> out;
+    for (const Diagnostic& d : diag.all()) out.push_back(d.str());
+    return out;
+}
+
+TEST(ShadowRoulette, OptionParsesAndBadValuesAreLocatedErrors) {
+    float f = -1.0f;
+    EXPECT_TRUE(load_messages("\"float shadowroulette\" [0.5]", &f).empty());
+    EXPECT_EQ(f, 0.5f);
+    EXPECT_TRUE(load_messages("\"float shadowroulette\" [0]", &f).empty());
+    EXPECT_EQ(f, 0.0f);
+    const float d = RenderOptions::k_default_shadow_roulette;
+    std::vector<std::string> m = load_messages("\"float shadowroulette\" [-0.5]", &f);
+    ASSERT_EQ(m.size(), 1u);
+    EXPECT_EQ(m[0],
+              "t.rib:1:16: error: shadowroulette -0.5 must be a non-negative fraction of the "
+              "vertex's mean unshadowed sample contribution (0: off) [Option]");
+    EXPECT_EQ(f, d);
+    m = load_messages("\"float shadowroulette\" [1 2]", &f);
+    ASSERT_EQ(m.size(), 1u);
+    EXPECT_EQ(m[0], "t.rib:1:16: error: \"shadowroulette\" must be one number [Option]");
+    EXPECT_EQ(f, d);
+    m = load_messages("\"string shadowroulette\" [\"on\"]", &f);
+    ASSERT_EQ(m.size(), 1u);
+    EXPECT_EQ(m[0], "t.rib:1:16: error: \"shadowroulette\" must be one number [Option]");
+}
+
+}  // namespace
+}  // namespace tress::test

@@ -44,12 +44,11 @@ struct RenderOptions {
     OcclusionBuildOptions occlusion;
     /// Shadow-ray Russian roulette: Option "tress" "float shadowroulette" [f], f >= 0 times the
     /// vertex's mean unshadowed sample luminance is the threshold (shading/shadow_roulette.h);
-    /// 0: off. render() passes it to IntegratorSettings::shadow_roulette. Off by default until
-    /// the lead switches it: 0.5 measured best (time against error on scenes/accuracy and the
-    /// lit frame, docs/occlusion.md), but it changes tests/integration/shadows_test.cpp's
-    /// shadows-off == no-occluder image, which needs the option set to 0 there first.
+    /// 0: off. render() passes it to IntegratorSettings::shadow_roulette. The default 0.5
+    /// measured the lowest error at equal cost (scenes/accuracy and the lit frame,
+    /// docs/occlusion.md "Shadow-ray Russian roulette").
     float shadow_roulette = k_default_shadow_roulette;
-    static constexpr float k_default_shadow_roulette = 0.0f;
+    static constexpr float k_default_shadow_roulette = 0.5f;
 };
 
 struct Scene {

@@ -4,7 +4,8 @@
 // so the whole square is then hidden; it is fully lit when the light's bounding cone and the
 // sphere's cone are disjoint). Umbra pixels must be exactly 0, fully lit pixels bitwise-equal to
 // the render without the occluder's shadow, and switching shadows off (on the occluder or on the
-// light) must give that render exactly. Hair in front of a matte head darkens it. Concave
+// light) must give that render exactly (the light's switch with the shadow-ray roulette off, which
+// otherwise reweights the occluder-less render's unoccluded rays). Hair in front of a matte head darkens it. Concave
 // tessellated surfaces (a bowl, a subdivision dish) shadow themselves where the analytic surface
 // does and nowhere else.
 #include <algorithm>
@@ -21,8 +22,9 @@ constexpr int k_res = 48;
 const Vec3f k_sphere_centre(-0.5f, 0.0f, 3.5f), k_light_centre(-1.5f, 0.0f, 1.0f);
 constexpr float k_sphere_radius = 0.3f, k_light_half = 0.2f, k_plane_z = 5.0f;
 
-std::string shadow_scene(const std::string& sphere_attrs, const std::string& light_params = "") {
-    return fmt::format(
+std::string shadow_scene(const std::string& sphere_attrs, const std::string& light_params = "",
+                         const std::string& options = "") {
+    return options + fmt::format(
         "Format {0} {0} 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples 2 2\n"
         "PixelFilter \"box\" 1 1\nWorldBegin\n"
         "AttributeBegin\nTranslate {1} 0 {8}\nScale {2} {2} 1\nLight \"PxrRectLight\" \"key\" "
@@ -80,6 +82,11 @@ TEST(Shadows, SphereCastsTheAnalyticUmbraOnAPlane) {
     const Image no_cast =
         render_rib(shadow_scene("Attribute \"visibility\" \"int transmission\" [0]\n"));
     const Image light_off = render_rib(shadow_scene("", "\"int shadows\" [0]"));
+    // The shadow-ray roulette plays on the occluder-less render's (unoccluded) rays as well: the
+    // same mean, other noise; without it that render is exactly the shadows-off one.
+    const Image no_cast_exact = render_rib(
+        shadow_scene("Attribute \"visibility\" \"int transmission\" [0]\n", "",
+                     "Option \"tress\" \"float shadowroulette\" [0]\n"));
     int umbra = 0, lit = 0;
     double lit_mean = 0.0;
     for (int y = 0; y < k_res; ++y)
@@ -102,10 +109,11 @@ TEST(Shadows, SphereCastsTheAnalyticUmbraOnAPlane) {
     EXPECT_GT(umbra, 40);
     EXPECT_GT(lit, 400);
     EXPECT_GT(lit_mean / std::max(lit, 1), 0.3);
-    // Shadows off on the light: no ray is traced, and the image is exactly the occluder-less one.
-    ASSERT_EQ(light_off.pixels.size(), no_cast.pixels.size());
-    EXPECT_EQ(
-        0, std::memcmp(light_off.pixels.data(), no_cast.pixels.data(), no_cast.pixels.size() * 4));
+    // Shadows off on the light: no ray is traced, and the image is exactly the occluder-less one
+    // (without the roulette).
+    ASSERT_EQ(light_off.pixels.size(), no_cast_exact.pixels.size());
+    EXPECT_EQ(0, std::memcmp(light_off.pixels.data(), no_cast_exact.pixels.data(),
+                             no_cast_exact.pixels.size() * 4));
 }
 
 TEST(Shadows, HairInFrontOfAMatteHeadDarkensIt) {

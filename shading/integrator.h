@@ -28,8 +28,10 @@
 // For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
 // A grid may also be shaded in pieces (shade_range, or several at once with one ray stream:
 // shade_ranges) with the splits its pilot chose on the whole grid, so deferred shading lights
-// only the vertices the image needs, with shade()'s result.
-// Thread-safety: an Integrator is immutable; shade() may run concurrently on different batches.
+// only the vertices the image needs, with shade()'s result. The mis pilot is shared by the grids
+// of one cell and lives in integrator_pilot.cpp (shading/mis.h "Shared pilot").
+// Thread-safety: an Integrator is immutable apart from its once-computed shared pilots; shade()
+// may run concurrently on different batches.
 #pragma once
 
 #include "lights/light_list.h"

@@ -38,6 +38,21 @@ const char* block_name(Block b) {
     return "?";
 }
 
+// Parameter `name` of request r when it holds exactly one number (an int if `integer`); null
+// when absent, and a located error when it holds anything else.
+const rib::Param* single_number(const rib::Request& r, Diagnostics& diag, const char* name,
+                                bool integer) {
+    const rib::Param* p = r.params.find(name);
+    if (!p) return nullptr;
+    const bool is_int = p->decl.type == rib::ValueType::integer;
+    if (p->floats.size() != 1 || p->decl.type == rib::ValueType::string || (integer && !is_int)) {
+        diag.error(p->loc, r.name,
+                   fmt::format("\"{}\" must be one {}", name, integer ? "int" : "number"));
+        return nullptr;
+    }
+    return p;
+}
+
 // Option "tress" occlusion parameters into the occlusion scene's build options
 // (docs/occlusion.md "Build options"); each bad value is a located error and keeps the default.
 void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
@@ -60,17 +75,8 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
                    fmt::format("unknown {} \"{}\" (expected {})", name, p->strings[0], expected));
         return -1;
     };
-    auto number = [&](const char* name, bool integer) -> const rib::Param* {
-        const rib::Param* p = r.params.find(name);
-        if (!p) return nullptr;
-        const bool is_int = p->decl.type == rib::ValueType::integer;
-        if (p->floats.size() != 1 || p->decl.type == rib::ValueType::string ||
-            (integer && !is_int)) {
-            diag.error(p->loc, r.name, fmt::format("\"{}\" must be one {}", name,
-                                                   integer ? "int" : "number"));
-            return nullptr;
-        }
-        return p;
+    auto number = [&](const char* name, bool integer) {
+        return single_number(r, diag, name, integer);
     };
     if (const int k = one_of("occlusioncurves", {"bezier", "linear"}); k >= 0)
         o.curves = k == 0 ? CurveOccluders::bezier : CurveOccluders::linear;
@@ -101,12 +107,8 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
 // Option "tress" "float shadowroulette" (shading/shadow_roulette.h): a bad value is a located
 // error and keeps the default.
 void parse_roulette_option(const rib::Request& r, Diagnostics& diag, float& fraction) {
-    const rib::Param* p = r.params.find("shadowroulette");
+    const rib::Param* p = single_number(r, diag, "shadowroulette", false);
     if (!p) return;
-    if (p->floats.size() != 1 || p->decl.type == rib::ValueType::string) {
-        diag.error(p->loc, r.name, "\"shadowroulette\" must be one number");
-        return;
-    }
     const float f = p->floats[0];
     if (!(f >= 0.0f) || !std::isfinite(f)) {
         diag.error(p->loc, r.name,

@@ -304,18 +304,19 @@ void Integrator::trace(Work& w, size_t first) const {
                                    w.transmittance.data() + first);
 }
 
-Integrator::Work& Integrator::thread_work() {
+Integrator::Work& Integrator::start_work(const LitMaterial& m, int count,
+                                         const AovLayout& layout, const float* aov) {
     thread_local Work w;
+    bool lobe_aovs = false;
+    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
+    w.reset(count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
     return w;
 }
 
 void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLayout& layout,
                        Color3f* Ci, float* aov) const {
     const stats::ScopedTimer timer(s_time);
-    Work& w = thread_work();
-    bool lobe_aovs = false;
-    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
-    w.reset(b.count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+    Work& w = start_work(m, b.count, layout, aov);
     // mis: split each light's budget from a pilot; every strategy: the per-light sample counts.
     pick_splits(m, b, w.splits);
     const Range all{0, b.count};
@@ -341,10 +342,7 @@ void Integrator::shade_ranges(const LitMaterial& m, const ShadingBatch& b,
         count += r.end - r.begin;
     }
     const stats::ScopedTimer timer(s_time);
-    Work& w = thread_work();
-    bool lobe_aovs = false;
-    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
-    w.reset(count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+    Work& w = start_work(m, count, layout, aov);
     w.splits.assign(splits.begin(), splits.end());
     shade_prepared(m, b, ranges, layout, Ci, aov, w);
 }

@@ -151,8 +151,11 @@ private:
     /// choose_splits() without its timer (shade() times the whole batch).
     void pick_splits(const LitMaterial& material, const ShadingBatch& batch,
                      std::vector<MisAllocation>& splits) const;
-    /// This thread's reused Work (shade() and shade_range() share it).
-    static Work& thread_work();
+    /// This thread's reused Work (shade() and shade_ranges() share it), reset for `count`
+    /// vertices of material m (lobe AOVs kept when `layout` asks for them, there is an AOV
+    /// record and m is hair).
+    static Work& start_work(const LitMaterial& m, int count, const AovLayout& layout,
+                            const float* aov);
     /// Samples, traces and accumulates the vertices of `ranges` of `batch` with work.splits
     /// already chosen (work.vertices, Ci and aov packed in range order).
     void shade_prepared(const LitMaterial& material, const ShadingBatch& batch,

@@ -1,10 +1,13 @@
 // Cost of the Sadeghi/ISHair hair BSDF per call: per-vertex set-up (constructor), eval, pdf,
 // sample (which includes f and the mixture pdf at the sampled direction), the uniform baseline,
 // and set-up amortised over a typical 16 samples per vertex. Inputs are precomputed random
-// directions and numbers so the loop measures the model, not the generator.
+// directions and numbers so the loop measures the model, not the generator. bm_sobol_2d measures
+// that generator itself (shading/sampler.h), the integrator's stream of n points per vertex and
+// light: argument 0 the reference definition, 1 the table-driven sobol_2d (session 6).
 #include "reyes/util/hash.h"
 #include "reyes/util/sampling.h"
 #include "shading/hair_sadeghi.h"
+#include "shading/sampler.h"
 #include "shading/uniform_sphere.h"
 
 #include <benchmark/benchmark.h>
@@ -104,12 +107,26 @@ void bm_vertex_amortised(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations() * n);
 }
 
+// 32 points per stream (16 light + 16 BSDF samples of the lit frame), a new stream per iteration.
+void bm_sobol_2d(benchmark::State& state) {
+    const bool fast = state.range(0) != 0;
+    constexpr uint32_t k_points = 32;
+    uint64_t vertex = 0;
+    for (auto _ : state) {
+        const uint64_t seed = sample_stream(0, vertex++, 0, 0);
+        for (uint32_t i = 0; i < k_points; ++i)
+            benchmark::DoNotOptimize(fast ? sobol_2d(i, seed) : sobol_2d_reference(i, seed));
+    }
+    state.SetItemsProcessed(state.iterations() * k_points);
+}
+
 BENCHMARK(bm_setup);
 BENCHMARK(bm_eval);
 BENCHMARK(bm_pdf);
 BENCHMARK(bm_sample);
 BENCHMARK(bm_sample_uniform);
 BENCHMARK(bm_vertex_amortised)->Arg(1)->Arg(16)->Arg(64);
+BENCHMARK(bm_sobol_2d)->Arg(0)->Arg(1);
 
 }  // namespace
 }  // namespace tress

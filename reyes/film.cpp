@@ -17,15 +17,21 @@ FilterTable::FilterTable(const PixelFilter& filter)
     : m_radius_x(filter.radius_x()), m_radius_y(filter.radius_y()) {
     m_scale_x = m_radius_x > 0.0f ? k_points / m_radius_x : 0.0f;
     m_scale_y = m_radius_y > 0.0f ? k_points / m_radius_y : 0.0f;
-    m_x.resize(k_points + 2);
-    m_y.resize(k_points + 2);
+    // Point i and the difference to point i + 1 side by side (the last point's difference is 0,
+    // so an offset rounding to k_points reads inside): one 8-byte load per lookup.
+    std::vector<float> x(k_points + 2), y(k_points + 2);
     for (int i = 0; i <= k_points; ++i) {
-        m_x[i] = filter.eval_x(m_radius_x * i / k_points);
-        m_y[i] = filter.eval_y(m_radius_y * i / k_points);
+        x[i] = filter.eval_x(m_radius_x * i / k_points);
+        y[i] = filter.eval_y(m_radius_y * i / k_points);
     }
-    // One more point repeating the last, so an offset rounding to k_points reads inside.
-    m_x[k_points + 1] = m_x[k_points];
-    m_y[k_points + 1] = m_y[k_points];
+    x[k_points + 1] = x[k_points];
+    y[k_points + 1] = y[k_points];
+    m_x.resize(2 * (k_points + 1));
+    m_y.resize(2 * (k_points + 1));
+    for (int i = 0; i <= k_points; ++i) {
+        m_x[2 * i] = x[i], m_x[2 * i + 1] = x[i + 1] - x[i];
+        m_y[2 * i] = y[i], m_y[2 * i + 1] = y[i + 1] - y[i];
+    }
 }
 
 float FilterTable::lookup(const std::vector<float>& t, float scale, float radius, float offset) {
@@ -34,7 +40,7 @@ float FilterTable::lookup(const std::vector<float>& t, float scale, float radius
     const float f = a * scale;
     const int i = std::min(static_cast<int>(f), k_points);
     const float w = f - static_cast<float>(i);
-    return t[i] + w * (t[i + 1] - t[i]);
+    return t[2 * i] + w * t[2 * i + 1];
 }
 
 // The operations of lookup() lane by lane: the same truncation, clamp, difference and linear
@@ -43,6 +49,11 @@ int FilterTable::lookup4(const std::vector<float>& t, float scale, float radius,
                          const float offset[4], float out[4]) {
     const __m128 a = _mm_and_ps(_mm_loadu_ps(offset), _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff)));
     const __m128 in = _mm_cmple_ps(a, _mm_set1_ps(radius));  // false for NaN, as !(a <= radius)
+    // Four offsets beyond the radius (a sample row far from this pixel row): zeros, no reads.
+    if (_mm_movemask_ps(in) == 0) {
+        _mm_storeu_ps(out, _mm_setzero_ps());
+        return 0;
+    }
     const __m128 f = _mm_mul_ps(a, _mm_set1_ps(scale));
     __m128i i = _mm_cvttps_epi32(f);
     // min(i, k_points); lanes outside the radius (out of range: INT_MIN) read index 0 and are
@@ -55,9 +66,12 @@ int FilterTable::lookup4(const std::vector<float>& t, float scale, float radius,
     alignas(16) int idx[4];
     _mm_store_si128(reinterpret_cast<__m128i*>(idx), i);
     const float* d = t.data();
-    const __m128 t0 = _mm_setr_ps(d[idx[0]], d[idx[1]], d[idx[2]], d[idx[3]]);
-    const __m128 t1 = _mm_setr_ps(d[idx[0] + 1], d[idx[1] + 1], d[idx[2] + 1], d[idx[3] + 1]);
-    const __m128 r = _mm_add_ps(t0, _mm_mul_ps(w, _mm_sub_ps(t1, t0)));
+    auto pair = [d](int i) { return reinterpret_cast<const __m64*>(d + 2 * i); };
+    const __m128 p01 = _mm_loadh_pi(_mm_loadl_pi(_mm_setzero_ps(), pair(idx[0])), pair(idx[1]));
+    const __m128 p23 = _mm_loadh_pi(_mm_loadl_pi(_mm_setzero_ps(), pair(idx[2])), pair(idx[3]));
+    const __m128 t0 = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(2, 0, 2, 0));
+    const __m128 dt = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(3, 1, 3, 1));
+    const __m128 r = _mm_add_ps(t0, _mm_mul_ps(w, dt));
     const __m128 v = _mm_and_ps(r, in);
     _mm_storeu_ps(out, v);
     return _mm_movemask_ps(_mm_cmpneq_ps(v, _mm_setzero_ps()));

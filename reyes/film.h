@@ -37,7 +37,7 @@ private:
     static float lookup(const std::vector<float>& t, float scale, float radius, float offset);
     static int lookup4(const std::vector<float>& t, float scale, float radius,
                        const float offset[4], float out[4]);
-    std::vector<float> m_x, m_y;
+    std::vector<float> m_x, m_y;  // per point: its value, then the difference to the next
     float m_radius_x, m_radius_y, m_scale_x, m_scale_y;  // scale: table points per pixel
 };
 

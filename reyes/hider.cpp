@@ -3,6 +3,8 @@
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <bit>
 #include <cstdint>
@@ -46,35 +48,40 @@ void BucketHider::reset(int x0, int y0, int x1, int y1) {
     m_x0 = x0, m_y0 = y0, m_x1 = x1, m_y1 = y1;
     const int npix = (x1 - x0) * (y1 - y0);
     const int n = npix * m_spp;
-    m_pos.resize(n);
-    m_z.assign(n, k_infinity);
-    // Hits are read only where m_z is finite: no need to clear them.
+    m_samples = n;
+    // Positions and depths are read k_lanes at a time: lanes past the last sample are padding
+    // (never a candidate: their depth is 0).
+    m_pos.resize(size_t(n) + k_lanes);
+    m_z.assign(size_t(n) + k_lanes, 0.0f);
+    std::fill_n(m_z.begin(), n, k_infinity);
+    // Hits are read only where m_z is finite, and resolve() writes every value: no clearing.
     m_hit.resize(n);
-    m_value.assign(size_t(n) * m_channels, 0.0f);
+    m_value.resize(size_t(n) * m_channels);
     m_pixel_max_z.assign(npix, k_infinity);
     m_row_max_z.assign(size_t(y1 - y0), k_infinity);
     m_fragments.clear();
     m_fragment_hits.clear();
     m_any_deferred = false;
     const int sx = m_sx, sy = m_sy;
+    // Dividing by a power of two is multiplying by its exact reciprocal (the same float), which
+    // costs a fraction of a division; other strata counts divide.
+    const bool pow2 = std::has_single_bit(unsigned(sx)) && std::has_single_bit(unsigned(sy));
+    const float inv_sx = 1.0f / float(sx), inv_sy = 1.0f / float(sy);
     // Stratified jitter seeded by the pixel, so a pixel's samples do not depend on the bucket.
     for (int py = y0; py < y1; ++py)
         for (int px = x0; px < x1; ++px) {
             Pcg32 rng(hash_combine({m_settings.seed, uint64_t(px), uint64_t(py)}));
+            Vec2f* pos = &m_pos[sample_index(px, py, 0)];
             for (int s = 0; s < m_spp; ++s) {
                 const int i = s % sx, j = s / sx;
-                m_pos[sample_index(px, py, s)] =
-                    Vec2f(px + (i + rng.next_float()) / sx, py + (j + rng.next_float()) / sy);
+                // y's number first: the order GCC gave the two calls when they were arguments
+                // of one constructor (unspecified in C++), which the images have kept since.
+                const float v = j + rng.next_float();
+                const float u = i + rng.next_float();
+                pos[s] = pow2 ? Vec2f(px + u * inv_sx, py + v * inv_sy)
+                              : Vec2f(px + u / sx, py + v / sy);
             }
         }
-    if (m_settings.background) {
-        for (int k = 0; k < n; ++k) {
-            const Color3f c = m_settings.background(m_pos[k]);
-            m_value[size_t(k) * m_channels + 0] = c.x;
-            m_value[size_t(k) * m_channels + 1] = c.y;
-            m_value[size_t(k) * m_channels + 2] = c.z;
-        }
-    }
 }
 
 bool BucketHider::occluded(const Bounds2f& raster, float zmin) const {
@@ -99,15 +106,33 @@ void BucketHider::update_pixel_depth(int px, int py) {
     float* row = &m_pixel_max_z[(py - m_y0) * width];
     const float old = row[px - m_x0];
     row[px - m_x0] = zmax;
-    // Depths only fall: the row's farthest changes only when this pixel held it.
+    // Depths only fall: the row's farthest changes only when this pixel held it, and stays
+    // when another pixel still holds it (no pixel is farther).
     if (old < m_row_max_z[py - m_y0]) return;
     float rmax = 0.0f;
-    for (int x = 0; x < width; ++x) rmax = std::max(rmax, row[x]);
+    for (int x = 0; x < width; ++x) {
+        if (row[x] == old) return;
+        rmax = std::max(rmax, row[x]);
+    }
     m_row_max_z[py - m_y0] = rmax;
 }
 
-bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0,
-                            float l1, float l2) {
+inline void BucketHider::store_value(int si, const ShadedGrid& g, const int v[3],
+                                     const float l[3]) {
+    const int v0 = v[0], v1 = v[1], v2 = v[2];
+    const float l0 = l[0], l1 = l[1], l2 = l[2];
+    const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+    float* dst = &m_value[size_t(si) * m_channels];
+    dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
+    const int gs = g.aov_stride;
+    for (int k = 0; k < gs; ++k)
+        dst[4 + k] = l0 * g.aov[size_t(v0) * gs + k] + l1 * g.aov[size_t(v1) * gs + k] +
+                     l2 * g.aov[size_t(v2) * gs + k];
+    std::fill(dst + 4 + gs, dst + m_channels, 0.0f);
+}
+
+inline bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3],
+                                   float l0, float l1, float l2) {
     const int v0 = v[0], v1 = v[1], v2 = v[2];
     const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
     if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si]) return false;
@@ -117,6 +142,12 @@ bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, const i
     if (opaque) {
         m_z[si] = z;
         m_hit[si] = hit;
+        // A grid that needs no lighting has its colours now: the value is final (the same
+        // arithmetic as resolve()'s, while the grid is in cache), and the hit says so.
+        if (!g.deferred) {
+            store_value(si, g, hit.v, hit.l);
+            m_hit[si].grid = nullptr;
+        }
     } else {
         m_fragments.push_back({si, z, order, static_cast<uint32_t>(m_fragment_hits.size())});
         m_fragment_hits.push_back({hit, Oi});
@@ -131,6 +162,20 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
     const int width = m_x1 - m_x0;
     const Vec3f* R = g.raster.data();
     const int bands = static_cast<int>(g.band_bounds.size());
+    // The grid comes cold from the thread that diced it: ask for the vertices (positions, and
+    // the colours of grids coloured when hit) of the bands over this region at once, so their
+    // cache misses overlap instead of following each other band by band.
+    for (int b = 0; b < bands; ++b) {
+        const Bounds2f& bb = g.band_bounds[size_t(b)];
+        if (!(bb.max.x >= fx0 && bb.min.x < fx1 && bb.max.y >= fy0 && bb.min.y < fy1)) continue;
+        const size_t first = size_t(b) * ShadedGrid::k_band_rows * size_t(g.nu);
+        const size_t end = std::min(size_t(b + 1) * ShadedGrid::k_band_rows + 1, size_t(g.nv)) *
+                           size_t(g.nu);
+        for (size_t k = first; k < end; k += 64 / sizeof(Vec3f)) {
+            __builtin_prefetch(R + k);
+            if (!g.deferred) __builtin_prefetch(g.Ci.data() + k);
+        }
+    }
     for (int j = 0; j + 1 < g.nv; ++j) {
         // A band of rows outside the sample region holds no micropolygon that could pass the
         // test below (its bound contains theirs): skip to the next band.
@@ -222,6 +267,26 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
             const int sx1 = stratum(xmax * m_sx + mx, px1, m_sx);
             const int sy0 = stratum(ymin * m_sy - my, py0, m_sy);
             const int sy1 = stratum(ymax * m_sy + my, py1, m_sy);
+            const __m128 v_xmin = _mm_set1_ps(xmin), v_xmax = _mm_set1_ps(xmax);
+            const __m128 v_ymin = _mm_set1_ps(ymin), v_ymax = _mm_set1_ps(ymax);
+            const __m128 v_zlo = _mm_set1_ps(zlo);
+            // The per-pixel edge test below, four edge functions at a time (lanes 0-2: the
+            // triangle's edges; lane 3 is zero and never rejects), without branches.
+            struct EdgeLanes {
+                __m128 A, B, C, M, a_pos, b_pos;
+            } lanes[2];
+            if (test_pixels)
+                for (int t = 0; t < 2; ++t) {
+                    const Setup& st = tri[t];
+                    if (!st.valid) continue;
+                    EdgeLanes& e = lanes[t];
+                    e.A = _mm_setr_ps(st.A[0], st.A[1], st.A[2], 0.0f);
+                    e.B = _mm_setr_ps(st.B[0], st.B[1], st.B[2], 0.0f);
+                    e.C = _mm_setr_ps(st.C[0], st.C[1], st.C[2], 0.0f);
+                    e.M = _mm_setr_ps(st.M[0], st.M[1], st.M[2], 0.0f);
+                    e.a_pos = _mm_cmpgt_ps(e.A, _mm_setzero_ps());
+                    e.b_pos = _mm_cmpgt_ps(e.B, _mm_setzero_ps());
+                }
             for (int py = py0; py <= py1; ++py) {
                 const float ylo = std::max(float(py), ymin), yhi = std::min(float(py + 1), ymax);
                 const int j0 = std::max(0, sy0 - py * m_sy);
@@ -233,15 +298,23 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
                     // (beyond rounding) covers none of them, and is not tested sample by sample.
                     bool live[2] = {tri[0].valid, tri[1].valid};
                     if (test_pixels) {
-                        const float xlo = std::max(float(px), xmin);
-                        const float xhi = std::min(float(px + 1), xmax);
+                        // Edge k's largest value over the rectangle, A (A > 0 ? xhi : xlo) +
+                        // B (B > 0 ? yhi : ylo) + C, negative beyond its margin: no sample.
+                        const __m128 xlo = _mm_set1_ps(std::max(float(px), xmin));
+                        const __m128 xhi = _mm_set1_ps(std::min(float(px + 1), xmax));
+                        const __m128 vylo = _mm_set1_ps(ylo), vyhi = _mm_set1_ps(yhi);
                         for (int t = 0; t < 2; ++t) {
-                            const Setup& st = tri[t];
-                            for (int k = 0; live[t] && k < 3; ++k) {
-                                const float emax = st.A[k] * (st.A[k] > 0.0f ? xhi : xlo) +
-                                                   st.B[k] * (st.B[k] > 0.0f ? yhi : ylo) + st.C[k];
-                                if (emax + st.M[k] < 0.0f) live[t] = false;
-                            }
+                            if (!live[t]) continue;
+                            const EdgeLanes& e = lanes[t];
+                            const __m128 x = _mm_or_ps(_mm_and_ps(e.a_pos, xhi),
+                                                       _mm_andnot_ps(e.a_pos, xlo));
+                            const __m128 y = _mm_or_ps(_mm_and_ps(e.b_pos, vyhi),
+                                                       _mm_andnot_ps(e.b_pos, vylo));
+                            const __m128 emax = _mm_add_ps(
+                                _mm_add_ps(_mm_mul_ps(e.A, x), _mm_mul_ps(e.B, y)), e.C);
+                            const __m128 dead =
+                                _mm_cmplt_ps(_mm_add_ps(emax, e.M), _mm_setzero_ps());
+                            live[t] = _mm_movemask_ps(dead) == 0;
                         }
                         if (!live[0] && !live[1]) continue;
                     }
@@ -253,34 +326,56 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
                     bool wrote_opaque = false;
                     for (int jj = j0; jj <= j1; ++jj) {
                         // The row's samples inside the bound and not behind their own opaque
-                        // hit (see above), found without branches, as a bit mask (32 at a time).
-                        for (int ib = i0; ib <= i1; ib += 32) {
-                            const int ie = std::min(i1, ib + 31);
-                            uint32_t mask = 0;
-                            for (int i = ib; i <= ie; ++i) {
-                                const int s = jj * m_sx + i;
-                                const Vec2f p = pos[s];
-                                const bool in = !(p.x < xmin) & !(p.x > xmax) & !(p.y < ymin) &
-                                                !(p.y > ymax) & (zlo < zs[s]);
-                                mask |= uint32_t(in) << (i - ib);
-                                tests += in;
-                            }
-                            for (; mask != 0; mask &= mask - 1) {
-                                const int s = jj * m_sx + ib + std::countr_zero(mask);
-                                const Vec2f p = pos[s];
-                                for (int t = 0; t < 2; ++t) {
-                                    const Setup& st = tri[t];
-                                    if (!live[t]) continue;
-                                    const float l0 = st.A[0] * p.x + st.B[0] * p.y + st.C[0];
-                                    const float l1 = st.A[1] * p.x + st.B[1] * p.y + st.C[1];
-                                    const float l2 = st.A[2] * p.x + st.B[2] * p.y + st.C[2];
-                                    if (l0 < 0.0f || l1 < 0.0f || l2 < 0.0f) continue;
+                        // hit (see above), k_lanes at a time as a bit mask, then the two
+                        // triangles' barycentrics of those lanes (the scalar arithmetic of
+                        // A x + B y + C, lane by lane).
+                        for (int ib = i0; ib <= i1; ib += k_lanes) {
+                            const int s0 = jj * m_sx + ib;
+                            const __m128 xy01 = _mm_loadu_ps(&pos[s0].x);
+                            const __m128 xy23 = _mm_loadu_ps(&pos[s0 + 2].x);
+                            const __m128 sx = _mm_shuffle_ps(xy01, xy23, _MM_SHUFFLE(2, 0, 2, 0));
+                            const __m128 sy = _mm_shuffle_ps(xy01, xy23, _MM_SHUFFLE(3, 1, 3, 1));
+                            // !(x < xmin) & !(x > xmax) & !(y < ymin) & !(y > ymax) & zlo < z
+                            const __m128 in =
+                                _mm_and_ps(_mm_and_ps(_mm_cmpnlt_ps(sx, v_xmin),
+                                                      _mm_cmpngt_ps(sx, v_xmax)),
+                                           _mm_and_ps(_mm_and_ps(_mm_cmpnlt_ps(sy, v_ymin),
+                                                                 _mm_cmpngt_ps(sy, v_ymax)),
+                                                      _mm_cmplt_ps(v_zlo, _mm_loadu_ps(zs + s0))));
+                            const unsigned mask = unsigned(_mm_movemask_ps(in)) &
+                                                  (0xfu >> std::max(0, ib + k_lanes - 1 - i1));
+                            if (mask == 0) continue;
+                            // The popcount of four bits, from a table of 16 nibbles.
+                            tests += (0x4332322132212110ull >> (4 * mask)) & 0xf;
+                            alignas(16) float bary[2][3][k_lanes];
+                            unsigned inside[2] = {0u, 0u};
+                            for (int t = 0; t < 2; ++t) {
+                                if (!live[t]) continue;
+                                const Setup& st = tri[t];
+                                __m128 ok = _mm_castsi128_ps(_mm_set1_epi32(-1));
+                                for (int k = 0; k < 3; ++k) {
+                                    const __m128 l = _mm_add_ps(
+                                        _mm_add_ps(_mm_mul_ps(_mm_set1_ps(st.A[k]), sx),
+                                                   _mm_mul_ps(_mm_set1_ps(st.B[k]), sy)),
+                                        _mm_set1_ps(st.C[k]));
+                                    _mm_store_ps(bary[t][k], l);
+                                    ok = _mm_and_ps(ok, _mm_cmpnlt_ps(l, _mm_setzero_ps()));
                                     // The second triangle leaves the shared edge a-c (where its
                                     // barycentric of d is zero) to the first.
-                                    if (t == 1 && l2 == 0.0f) continue;
-                                    wrote_opaque |= write_hit(g, order, base + s, st.v, l0, l1, l2);
-                                    break;  // a sample lies in at most one of the two triangles
+                                    if (t == 1 && k == 2)
+                                        ok = _mm_and_ps(ok, _mm_cmpneq_ps(l, _mm_setzero_ps()));
                                 }
+                                inside[t] = unsigned(_mm_movemask_ps(ok));
+                            }
+                            // A sample lies in at most one of the two triangles: the first's.
+                            const unsigned in0 = mask & inside[0];
+                            const unsigned hits = in0 | (mask & inside[1]);
+                            for (unsigned m = hits; m != 0; m &= m - 1) {
+                                const int q = std::countr_zero(m);
+                                const int t = (in0 >> q) & 1u ? 0 : 1;
+                                wrote_opaque |= write_hit(g, order, base + s0 + q, tri[t].v,
+                                                          bary[t][0][q], bary[t][1][q],
+                                                          bary[t][2][q]);
                             }
                         }
                     }
@@ -303,7 +398,7 @@ void BucketHider::light_visible(const ChunkLighter& lighter) {
     std::pair<const ShadedGrid*, int> recent[4] = {};
     int next = 0;
     auto want = [&](const Hit& h) {
-        if (!h.grid->deferred) return;
+        if (!h.grid || !h.grid->deferred) return;
         for (int k = 0; k < 3; ++k) {
             const std::pair<const ShadedGrid*, int> p(h.grid, h.grid->chunk_of(h.v[k]));
             if (p == recent[0] || p == recent[1] || p == recent[2] || p == recent[3]) continue;
@@ -312,7 +407,7 @@ void BucketHider::light_visible(const ChunkLighter& lighter) {
             need.push_back(p);
         }
     };
-    for (size_t si = 0; si < m_z.size(); ++si)
+    for (int si = 0; si < m_samples; ++si)
         if (m_z[si] < k_infinity) want(m_hit[si]);
     for (const Fragment& f : m_fragments)
         if (f.z < m_z[f.sample]) want(m_fragment_hits[f.index].hit);
@@ -332,23 +427,22 @@ void BucketHider::light_visible(const ChunkLighter& lighter) {
 void BucketHider::resolve(const ChunkLighter& lighter) {
     s_fragments.add(static_cast<int64_t>(m_fragments.size()));
     light_visible(lighter);
-    // Opaque hits: Ci and the AOVs interpolated as the sample's triangle has them.
+    // Opaque hits: Ci and the AOVs interpolated as the sample's triangle has them (hits on grids
+    // without deferred lighting have theirs already); the background where nothing is hit.
     const int stride = m_channels - 4;
     int64_t hit = 0;
-    for (size_t si = 0; si < m_z.size(); ++si) {
-        if (!(m_z[si] < k_infinity)) continue;
+    for (int si = 0; si < m_samples; ++si) {
+        float* dst = &m_value[size_t(si) * m_channels];
+        if (!(m_z[si] < k_infinity)) {
+            const Color3f c =
+                m_settings.background ? m_settings.background(m_pos[si]) : Color3f(0.0f);
+            dst[0] = c.x, dst[1] = c.y, dst[2] = c.z;
+            std::fill(dst + 3, dst + m_channels, 0.0f);
+            continue;
+        }
         ++hit;
         const Hit& h = m_hit[si];
-        const ShadedGrid& g = *h.grid;
-        const int v0 = h.v[0], v1 = h.v[1], v2 = h.v[2];
-        const float l0 = h.l[0], l1 = h.l[1], l2 = h.l[2];
-        const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
-        float* dst = &m_value[si * m_channels];
-        dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
-        const int gs = g.aov_stride;
-        for (int k = 0; k < gs; ++k)
-            dst[4 + k] = l0 * g.aov[size_t(v0) * gs + k] + l1 * g.aov[size_t(v1) * gs + k] +
-                         l2 * g.aov[size_t(v2) * gs + k];
+        if (h.grid) store_value(si, *h.grid, h.v, h.l);
     }
     s_opaque_samples.add(hit);
     if (m_fragments.empty()) return;

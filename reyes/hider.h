@@ -12,13 +12,15 @@
 // pixel's samples only, so it is the same in every bucket that holds the pixel. The farthest
 // opaque depth is kept per pixel and per row of pixels (rows let both tests skip at once), and a
 // pixel's candidate samples are screened against the bound and their depths without branches
-// (a bit mask) before the triangle tests; none of this changes which samples are tested.
+// (a bit mask, four samples at a time) before the triangle tests, which also take four samples
+// at a time; none of this changes which samples are tested or any value computed.
 // Shading is deferred (issue #5): a sample's opaque hit and each transparent fragment keep the
 // grid, the micropolygon triangle's vertex indices and barycentrics, not colours (opacity, which
-// needs no lighting, is interpolated at once). resolve() collects the lighting chunks of the grids
-// its visible hits and fragments need, has them lit (a callback the bucket driver provides), then
-// interpolates Ci and the AOVs exactly as sampling did before and composites. The grids a hider
-// has sampled must stay alive until resolve() returns.
+// needs no lighting, is interpolated at once; so is the colour of an opaque hit on a grid that
+// needs no lighting). resolve() collects the lighting chunks of the grids its visible hits and
+// fragments need, has them lit (a callback the bucket driver provides), then interpolates Ci and
+// the AOVs exactly as sampling did before, fills the background and composites. The grids a
+// hider has sampled must stay alive until resolve() returns.
 // Thread-safety: one BucketHider per bucket task.
 #pragma once
 
@@ -88,22 +90,28 @@ private:
     /// stored.
     bool write_hit(const ShadedGrid& g, uint64_t order, int si, const int v[3], float l0, float l1,
                    float l2);
-    /// A point on a micropolygon triangle: its grid, vertices and barycentrics.
+    /// A point on a micropolygon triangle: its grid (null once the value is final: grids
+    /// without deferred lighting are coloured when hit), vertices and barycentrics.
     struct Hit {
         const ShadedGrid* grid;
         int v[3];
         float l[3];
     };
+    /// Writes sample si's value (Ci, alpha 1, the AOVs) interpolated on the grid's triangle.
+    void store_value(int si, const ShadedGrid& g, const int v[3], const float l[3]);
+    /// Samples tested at once by sample() (SSE lanes).
+    static constexpr int k_lanes = 4;
     /// Lights what the visible hits need (resolve's first step).
     void light_visible(const ChunkLighter& lighter);
 
     HiderSettings m_settings;
     int m_x0 = 0, m_y0 = 0, m_x1 = 0, m_y1 = 0;
     int m_sx, m_sy, m_spp, m_channels;  // m_sx x m_sy strata per pixel
+    int m_samples = 0;                 // samples in the region; m_pos and m_z have k_lanes more
     std::vector<Vec2f> m_pos;
     std::vector<float> m_z;            // nearest opaque depth per sample
     std::vector<Hit> m_hit;            // opaque hit per sample (valid where m_z is finite)
-    std::vector<float> m_value;        // background per sample, then the resolved value
+    std::vector<float> m_value;        // colours of hits coloured when written, then every value
     std::vector<float> m_pixel_max_z;  // farthest opaque depth over a pixel's samples, kept exact
     std::vector<float> m_row_max_z;    // farthest of m_pixel_max_z over each row of pixels
     struct Fragment {

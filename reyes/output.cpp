@@ -95,7 +95,9 @@ std::optional<std::string> write_exr(const Image& image, const std::string& path
     spec.channelnames = image.channels;
     spec.alpha_channel = image.find_channel("A");
     spec.z_channel = image.find_channel("Z");
-    spec.attribute("compression", "zip");
+    // zlib level 1: the 1080p frame of the pipeline benchmark writes in ~60% of the default
+    // level's time for a 9% larger file (1.58 against 1.45 MB); any EXR reader reads it.
+    spec.attribute("compression", "zip:1");
     for (const auto& [key, value] : image.metadata) spec.attribute(key, value);
     spec.attribute(k_channel_order_attribute, nlohmann::json(image.channels).dump());
     return write_with_oiio(path, spec, OIIO::TypeDesc::FLOAT, image.pixels.data());

@@ -16,6 +16,9 @@ namespace {
 
 const stats::Counter s_curves("geometry/curves");
 const stats::Counter s_curve_segments("geometry/curve segments");
+// What the converted curves of the scene hold (the scene description's share of the memory):
+// the control values and the per-curve arrays, without the blocks' unused tails.
+const stats::Counter s_curve_bytes("memory/curve data", stats::Kind::bytes);
 
 // Raises a line a -> b to cubic Bezier control values: a, a + (b-a)/3, a + 2(b-a)/3, b.
 inline void elevate_line(float a, float b, float* q, int stride) {
@@ -290,6 +293,9 @@ std::shared_ptr<const CurveData> CurveData::build(const CurvesDesc& d, std::stri
     data->m_first_segment[ncurves] = total_segments;
     s_curves.add(static_cast<int64_t>(ncurves));
     s_curve_segments.add(total_segments);
+    s_curve_bytes.add(static_cast<int64_t>(
+        control_count * sizeof(float) + data->m_first_segment.size() * sizeof(int) +
+        data->m_curve_bounds.size() * sizeof(Bounds3f) + data->m_source.size() * sizeof(int)));
     return data;
 }
 

@@ -39,7 +39,11 @@ struct PieceRef {
     int32_t index[3] = {0, 0, 0};     ///< root-specific (curves: curve, segment range)
     float t[2] = {0.0f, 1.0f};        ///< root-specific (curves: parameter range of a segment)
     uint8_t kind = 0;                 ///< root-specific
+    /// Not the root's: how a PieceHandle holds the piece (compact, borrowed or owned), kept in
+    /// the record's padding so that a handle is the 40-byte PieceRef alone.
+    uint8_t holder = 0;
 };
+static_assert(sizeof(PieceRef) == 40);
 
 /// Room on the caller's stack for one piece rebuilt from a PieceRef (or any small primitive).
 /// Not copyable; holds at most one primitive at a time and destroys it.

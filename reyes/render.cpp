@@ -4,6 +4,7 @@
 #include "reyes/hider.h"
 #include "reyes/shade.h"
 #include "reyes/split.h"
+#include "reyes/util/check.h"
 #include "reyes/util/hash.h"
 #include "reyes/util/log.h"
 #include "reyes/util/stats.h"
@@ -14,6 +15,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_for_each.h>
 #include <tbb/task_arena.h>
+
+#include <malloc.h>
 
 #include <algorithm>
 #include <atomic>
@@ -38,6 +41,10 @@ const stats::Counter s_buckets("hider/buckets");
 const stats::Counter s_peak_pieces("memory/peak leaves and waiting pieces in flight");
 const stats::Counter s_peak_entries("memory/peak bucket entries of a band");
 const stats::Counter s_peak_grid_bytes("memory/peak shaded grids in flight", stats::Kind::bytes);
+// Leaf records (in their blocks), the band's records of the leaves in flight and its bucket
+// lists, and the pieces waiting unsplit, counted from the records' sizes at the largest band.
+const stats::Counter s_peak_split_bytes("memory/peak leaves, pieces and bucket lists",
+                                        stats::Kind::bytes);
 const stats::Counter s_time_split("time/bound+split", stats::Kind::time_ns);
 const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
 // Thread time of the buckets' leaf loops (occlusion tests and sampling, less dicing and
@@ -46,6 +53,7 @@ const stats::Counter s_time_hide("time/hide", stats::Kind::time_ns);
 const stats::Counter s_time_filter("time/filter", stats::Kind::time_ns);
 const stats::Counter s_time_buckets("time/buckets (wall)", stats::Kind::time_ns);
 const stats::Counter s_time_occluders("time/occlusion scene", stats::Kind::time_ns);
+const stats::Counter s_time_release("time/memory release", stats::Kind::time_ns);
 
 std::vector<AovSpec> aov_specs(const Scene& scene) {
     std::vector<AovSpec> specs;
@@ -147,10 +155,12 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         // Camera-invisible primitives still cast shadows (the occlusion scene has them).
         if (p->attributes().camera_visible)
             pending[0].push_back(Piece{PieceHandle::borrowed(p.get()), 0, 0});
-    std::vector<ActiveLeaf> active;  // the leaves whose bands reach the current band
-    // The leaves over each bucket column of the band, in one part per thread that listed them.
-    tbb::enumerable_thread_specific<std::vector<std::vector<BucketEntry>>> column_parts(
-        [nbx] { return std::vector<std::vector<BucketEntry>>(nbx); });
+    std::vector<BucketEntry> active;  // the leaves whose bands reach the current band
+    // The leaves over each bucket column of the band, in one part per thread that listed them:
+    // indices into `active` (4 bytes per leaf and column; each bucket copies the entries it
+    // sorts into its worker's reused list, so the band holds no copy of an entry per bucket).
+    tbb::enumerable_thread_specific<std::vector<std::vector<uint32_t>>> column_parts(
+        [nbx] { return std::vector<std::vector<uint32_t>>(nbx); });
 
     HiderSettings hs;
     hs.samples_x = std::max(1, options.pixel_samples_x);
@@ -184,10 +194,11 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     int done_prefix = 0;
     std::vector<std::vector<Leaf*>> to_free(static_cast<size_t>(nbx));
     auto free_grid = [&](Leaf& leaf) {
-        if (!leaf.grid) return;
-        grid_bytes -= static_cast<int64_t>(leaf.grid->memory_bytes());
+        const ShadedGrid* g = leaf.grid();
+        if (!g) return;
+        grid_bytes -= static_cast<int64_t>(g->memory_bytes());
         leaf.ready.store(nullptr, std::memory_order_relaxed);
-        leaf.grid.reset();
+        delete g;
     };
     // What a worker loop reuses from bucket to bucket (allocated once per loop, not per bucket).
     struct Scratch {
@@ -213,10 +224,22 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             for (const auto& parts : column_parts) total += parts[bx].size();
             list.reserve(total);
             for (auto& parts : column_parts) {
-                list.insert(list.end(), parts[bx].begin(), parts[bx].end());
+                // The indices ascend but the entries of one column are spread over the band's
+                // list (split order): prefetched ahead, both lines a 48-byte entry may touch.
+                const std::vector<uint32_t>& index = parts[bx];
+                constexpr size_t k_prefetch = 16;
+                for (size_t j = 0; j < index.size(); ++j) {
+                    if (j + k_prefetch < index.size()) {
+                        const char* ahead =
+                            reinterpret_cast<const char*>(&active[index[j + k_prefetch]]);
+                        __builtin_prefetch(ahead);
+                        __builtin_prefetch(ahead + sizeof(BucketEntry) - 1);
+                    }
+                    list.push_back(active[index[j]]);
+                }
                 // Freed, not kept for the next band: kept capacities would add up to more than
                 // the largest band's entries.
-                std::vector<BucketEntry>().swap(parts[bx]);
+                std::vector<uint32_t>().swap(parts[bx]);
             }
         }
         // Entries have distinct (zmin, order) keys, so the sorted list does not depend on the
@@ -276,12 +299,12 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 grid.recycle();
                 {
                     const stats::ScopedTimer timer(s_time_dice);
-                    leaf.piece.primitive->dice(ctx, leaf.rate, grid);
+                    leaf.piece->dice(ctx, leaf.rate, grid);
                 }
                 s_grids.add();
                 s_grid_vertices.add(grid.vertex_count());
                 ++diced;
-                auto shaded = std::make_shared<ShadedGrid>();
+                auto shaded = std::make_unique<ShadedGrid>();
                 shade_grid(grid, sctx, *shaded);
                 const int64_t now = grid_bytes += static_cast<int64_t>(shaded->memory_bytes());
                 int64_t peak = peak_grid_bytes.load();
@@ -289,14 +312,13 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 }
                 leaf.ready_raster = shaded->raster.data();
                 leaf.ready_bands = shaded->band_bounds.data();
-                leaf.ready.store(shaded.get(), std::memory_order_release);
-                leaf.grid = std::move(shaded);
+                leaf.ready.store(shaded.release(), std::memory_order_release);
                 if (mine) busy = false;
                 diced_in_loop += Clock::now() - dice_start;
             });
-            if (leaf.grid) {
+            if (const ShadedGrid* g = leaf.grid()) {
                 // The hider keeps references into the grid (deferred shading) until resolve.
-                hider.sample(*leaf.grid, e.order);
+                hider.sample(*g, e.order);
                 if (e.last_band == by && e.last_column == bx) mine_to_free.push_back(&leaf);
             }
         }
@@ -344,7 +366,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     // The leaves live in their splitting thread's blocks for their last band.
     tbb::enumerable_thread_specific<SplitOutput> locals;
     int64_t leaf_count = 0, waiting = static_cast<int64_t>(pending[0].size()), peak_pieces = 0;
-    int64_t peak_entries = 0, reaching = 0;
+    int64_t peak_entries = 0, reaching = 0, peak_split_bytes = 0;
     for (int band = 0; band < nby; ++band) {
         // 1. Split what starts in this band down to diceable leaves; the rest waits.
         {
@@ -375,12 +397,17 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 l.later.clear();
             }
             reaching += static_cast<int64_t>(made);
+            TRESS_CHECK(active.size() + made <= size_t(UINT32_MAX));  // bucket lists index it
+            // Grown by a quarter, not doubled: it is one of the largest records of a band.
+            if (const size_t need = active.size() + made; need > active.capacity())
+                active.reserve(need + need / 4);
             active.resize(active.size() + made);
             arena.execute([&] {
                 tbb::parallel_for(size_t(0), outs.size(), [&](size_t t) {
                     SplitOutput& l = *outs[t];
                     std::copy(l.leaves.begin(), l.leaves.end(), active.begin() + offsets[t]);
-                    l.leaves.clear();
+                    // Freed, not cleared: its capacity would stay that of the largest band.
+                    std::vector<BucketEntry>().swap(l.leaves);
                 });
             });
             peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
@@ -394,7 +421,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                     const size_t end = active.size() * size_t(t + 1) / size_t(threads);
                     std::vector<int> count(size_t(nbx), 0);
                     for (size_t i = begin; i != end; ++i)
-                        for (int bx = active[i].col0; bx <= active[i].col1; ++bx) ++count[bx];
+                        for (int bx = active[i].first_column; bx <= active[i].last_column; ++bx)
+                            ++count[bx];
                     auto& parts = column_parts.local();
                     int64_t n = 0;
                     for (int bx = 0; bx < nbx; ++bx) {
@@ -402,13 +430,23 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                         n += count[bx];
                     }
                     for (size_t i = begin; i != end; ++i) {
-                        const ActiveLeaf& a = active[i];
-                        for (int bx = a.col0; bx <= a.col1; ++bx) parts[bx].push_back(a.entry);
+                        const BucketEntry& a = active[i];
+                        for (int bx = a.first_column; bx <= a.last_column; ++bx)
+                            parts[bx].push_back(static_cast<uint32_t>(i));
                     }
                     entries += n;
                 }, tbb::simple_partitioner());
             });
             peak_entries = std::max(peak_entries, entries.load());
+            size_t leaf_blocks = 0;
+            for (const SplitOutput& l : locals)
+                for (const LeafBlocks& b : l.blocks) leaf_blocks += b.block_count();
+            peak_split_bytes = std::max(
+                peak_split_bytes,
+                static_cast<int64_t>(leaf_blocks * LeafBlocks::k_block * sizeof(Leaf) +
+                                     active.capacity() * sizeof(BucketEntry) +
+                                     size_t(entries.load()) * sizeof(uint32_t)) +
+                    waiting * static_cast<int64_t>(sizeof(Piece)));
         }
         // 3. Render the band's buckets in parallel.
         {
@@ -424,7 +462,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             });
         }
         // 4. Leaves that end in this band are done.
-        std::erase_if(active, [&](const ActiveLeaf& a) { return a.last_band <= band; });
+        std::erase_if(active, [&](const BucketEntry& a) { return a.last_band <= band; });
         // Freeing them touches every leaf (cold): in parallel, block by block (with the grids
         // no bucket handed back: diced after their last column's bucket had passed them).
         {
@@ -443,7 +481,14 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     s_leaves.add(leaf_count);
     s_peak_pieces.add(peak_pieces);
     s_peak_entries.add(peak_entries);
+    s_peak_split_bytes.add(peak_split_bytes);
     s_peak_grid_bytes.add(peak_grid_bytes.load());
+    // The leaves, grids and lists are freed, but glibc keeps their pages in its arenas; hand them
+    // back, so that what the caller does next (writing the image) does not stack on them.
+    {
+        const stats::ScopedTimer timer(s_time_release);
+        malloc_trim(0);
+    }
     return image;
 }
 

@@ -75,10 +75,9 @@ void LeafCollector::add_leaf(Piece piece, Vec2i rate, const Bounds2f& r, float z
     if (n == 0) return;  // reaches no bucket
     if (out.blocks.empty()) out.blocks.resize(size_t(m_bands.nby));
     Leaf& leaf = out.blocks[size_t(last_band)].add();
-    leaf.piece = std::move(piece);
+    leaf.piece = std::move(piece.primitive);
     leaf.rate = rate;
-    out.leaves.push_back(
-        {{zmin, order, r, &leaf, last_band, cols.y}, cols.x, cols.y, last_band});
+    out.leaves.push_back({order, &leaf, r, zmin, last_band, cols.y, cols.x});
 }
 
 }  // namespace tress

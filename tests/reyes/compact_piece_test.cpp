@@ -3,8 +3,10 @@
 // segments -- describes itself by value, and its root rebuilds from that a primitive equal to it
 // (same id, bound, dice rate, children and diced grid, bit for bit), so the render may hold
 // pieces and leaves as 40-byte records. Pieces without a root, and other primitives, stay heap
-// primitives. PieceStorage destroys what it holds.
+// primitives. PieceStorage destroys what it holds; a PieceHandle (reyes/split.h, the 40-byte
+// PieceRef alone) owns, borrows or rebuilds its piece and frees an owned one exactly once.
 #include "reyes/curves.h"
+#include "reyes/split.h"
 #include "reyes/quadrics.h"
 #include "reyes/util/hash.h"
 #include "reyes/util/sampling.h"
@@ -214,6 +216,55 @@ TEST(CompactPiece, StorageDestroysWhatItHolds) {
         storage.emplace<Counted>(&destroyed);
     }
     EXPECT_EQ(destroyed, 3);
+}
+
+TEST(PieceHandle, OwnsHeapPiecesOnceAcrossMovesAndNeverABorrowedOne) {
+    static_assert(sizeof(PieceHandle) == sizeof(PieceRef) && sizeof(PieceRef) == 40);
+    int destroyed = 0;
+    {
+        auto first = std::make_unique<Counted>(&destroyed);
+        const Primitive* raw = first.get();
+        PieceHandle a = PieceHandle::from_split(std::move(first));  // not compact: owned
+        EXPECT_EQ(&*a.operator->(), raw);
+        PieceHandle b(std::move(a));  // the moved-from handle holds nothing
+        EXPECT_EQ(&*b.operator->(), raw);
+        PieceHandle c = PieceHandle::from_split(std::make_unique<Counted>(&destroyed));
+        c = std::move(b);  // frees c's own piece, takes b's
+        EXPECT_EQ(destroyed, 1);
+        EXPECT_EQ(&*c.operator->(), raw);
+        PieceHandle& alias = c;
+        c = std::move(alias);  // self-move keeps the piece
+        EXPECT_EQ(destroyed, 1);
+        EXPECT_EQ(&*c.operator->(), raw);
+        // A borrowed primitive is the caller's.
+        Counted kept(&destroyed);
+        { const PieceHandle borrowed = PieceHandle::borrowed(&kept); }
+        EXPECT_EQ(destroyed, 1);
+        std::vector<Piece> pieces;  // growth moves the handles
+        for (int i = 0; i < 40; ++i)
+            pieces.push_back(Piece{PieceHandle::from_split(std::make_unique<Counted>(&destroyed))});
+        EXPECT_EQ(destroyed, 1);
+        pieces.clear();
+        EXPECT_EQ(destroyed, 41);
+    }
+    EXPECT_EQ(destroyed, 43);  // c's piece and `kept`
+}
+
+TEST(PieceHandle, CompactPiecesAreRebuiltByTheirRootAndHoldNoHeapPrimitive) {
+    const Fixture f = make_fixture(4);
+    ASSERT_TRUE(f.data);
+    const CurvesPrimitive root(f.attrs, 55, f.data, 0, 4);
+    std::vector<std::unique_ptr<Primitive>> out;
+    root.split(f.ctx, out);
+    ASSERT_EQ(out.size(), 2u);
+    const Bounds3f b = out[1]->bound();
+    const uint64_t id = out[1]->id();
+    PieceHandle h = PieceHandle::from_split(std::move(out[1]));
+    out.clear();  // the split piece is gone; the handle describes it by value
+    EXPECT_TRUE(same_bounds(h->bound(), b));
+    EXPECT_EQ(h->id(), id);
+    PieceHandle moved(std::move(h));
+    EXPECT_TRUE(same_bounds(moved->bound(), b));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "reyes/shade.h"
 
 #include "reyes/attributes.h"
+#include "reyes/chunk_claims.h"
 #include "reyes/scene.h"
 #include "reyes/util/hash.h"
 #include "reyes/util/stats.h"
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <mutex>
+#include <optional>
 
 namespace tress {
 
@@ -67,9 +69,8 @@ struct DeferredLighting {
     /// The mis splits, chosen once on the whole batch by the first chunk lit.
     std::once_flag pilot_once;
     std::vector<MisAllocation> splits;
-    /// Per chunk: k_unlit, k_lighting (claimed by a thread) or k_lit (Ci and AOVs written).
-    std::unique_ptr<std::atomic<uint8_t>[]> state;
-    static constexpr uint8_t k_unlit = 0, k_lighting = 1, k_lit = 2;
+    /// Which chunks are lit, being lit by a thread, or failed (reyes/chunk_claims.h).
+    std::optional<ChunkClaims> claims;
     std::atomic<int> lit{0};
 
     ~DeferredLighting() {
@@ -142,26 +143,15 @@ void DeferredLighting::light_whole(const ShadedGrid& g) const {
 }
 
 void DeferredLighting::light(const ShadedGrid& g, std::span<const int> wanted) {
-    // Claim: a chunk moves from unlit to lighting once, so it is lit by exactly one thread;
-    // chunks another thread holds are waited for at the end.
-    thread_local std::vector<int> claimed, busy;
-    claimed.clear();
-    busy.clear();
-    for (int c : wanted) {
-        uint8_t expected = k_unlit;
-        if (state[c].compare_exchange_strong(expected, k_lighting, std::memory_order_acquire))
-            claimed.push_back(c);
-        else if (expected == k_lighting)
-            busy.push_back(c);
-    }
-    if (!claimed.empty()) {
+    // Each chunk is lit by the one thread that claims it; chunks another thread holds are
+    // waited for, and an exception while lighting fails them for their waiters too.
+    const int claimed_count = claims->light(wanted, [&](std::span<const int> claimed) {
         const stats::ScopedTimer timer(s_shade_time);
         const ShadingBatch b = batch();
         std::call_once(pilot_once, [&] { ctx->integrator->choose_splits(material, b, splits); });
-        // Runs of consecutive chunks as shading-point ranges. A vertex's colour does not depend
-        // on which others are lit with it (its samples and rays are its own), so it is the one
-        // a chunk-by-chunk lighting or shade() on the whole grid gives.
-        std::sort(claimed.begin(), claimed.end());
+        // Runs of consecutive chunks (claimed is ascending) as shading-point ranges. A vertex's
+        // colour does not depend on which others are lit with it (its samples and rays are its
+        // own), so it is the one a chunk-by-chunk lighting or shade() on the whole grid gives.
         thread_local std::vector<Integrator::Range> ranges;
         ranges.clear();
         int m = 0;
@@ -186,18 +176,10 @@ void DeferredLighting::light(const ShadedGrid& g, std::span<const int> wanted) {
             store(g, r.begin, r.end - r.begin, Ci, aov, k);
             k += r.end - r.begin;
         }
-        for (int c : claimed) {
-            state[c].store(k_lit, std::memory_order_release);
-            state[c].notify_all();
-        }
-        lit.fetch_add(static_cast<int>(claimed.size()), std::memory_order_relaxed);
-        s_chunks_lit.add(static_cast<int64_t>(claimed.size()));
         s_lighting_calls.add();
-    }
-    for (int c : busy)
-        for (uint8_t v = state[c].load(std::memory_order_acquire); v != k_lit;
-             v = state[c].load(std::memory_order_acquire))
-            state[c].wait(v, std::memory_order_acquire);
+    });
+    lit.fetch_add(claimed_count, std::memory_order_relaxed);
+    s_chunks_lit.add(claimed_count);
 }
 
 int lighting_chunk_count(const ShadedGrid& g) { return g.deferred ? g.deferred->chunks : 0; }
@@ -394,8 +376,7 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
             d->rows = grid.nv;
             d->chunk_rows = std::max(1, ctx.chunk_rows);
             d->chunks = (d->rows + d->chunk_rows - 1) / d->chunk_rows;
-            d->state = std::make_unique<std::atomic<uint8_t>[]>(size_t(d->chunks));
-            for (int c = 0; c < d->chunks; ++c) d->state[c].store(DeferredLighting::k_unlit);
+            d->claims.emplace(d->chunks);
             out.chunk_rows = d->chunk_rows;
             out.deferred = std::move(d);
             break;

@@ -2,6 +2,9 @@
 
 #include "reyes/util/log.h"
 
+#include <exception>
+#include <new>
+
 namespace tress::cli {
 
 namespace {
@@ -24,6 +27,14 @@ int run(int argc, char** argv) {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
         return app.exit(e);
+    } catch (const std::bad_alloc&) {
+        // Scene and I/O errors are reported where they happen; what reaches here is a failure of
+        // the machine, reported instead of std::terminate's abort (no image has been written).
+        log::error("out of memory");
+        return 1;
+    } catch (const std::exception& e) {
+        log::error("{}", e.what());
+        return 1;
     }
     return exit_code;
 }

@@ -18,8 +18,8 @@ struct CommandResult {
     std::string output;  // stdout and stderr
 };
 
-CommandResult run(const std::string& args) {
-    const std::string cmd = std::string(TRESS_BINARY) + " " + args + " 2>&1";
+// Runs a shell command line; status is the exit code, or -1 when it did not exit normally.
+CommandResult run_shell(const std::string& cmd) {
     CommandResult r{0, {}};
     FILE* pipe = popen(cmd.c_str(), "r");
     std::array<char, 4096> buf;
@@ -27,6 +27,10 @@ CommandResult run(const std::string& args) {
     const int status = pclose(pipe);
     r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     return r;
+}
+
+CommandResult run(const std::string& args) {
+    return run_shell(std::string(TRESS_BINARY) + " " + args + " 2>&1");
 }
 
 fs::path temp_dir(const std::string& name) {
@@ -76,6 +80,24 @@ TEST(Cli, MissingSceneAndBadOptionsFail) {
     const CommandResult bad = run(std::string("render ") + TRESS_SCENES + "/default.rib --strategy foo");
     EXPECT_NE(bad.status, 0);
     EXPECT_NE(bad.output.find("unknown strategy \"foo\""), std::string::npos) << bad.output;
+}
+
+TEST(Cli, OutOfMemoryIsReportedNotAborted) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "AddressSanitizer reserves more address space than the limit allows";
+#else
+    // A 1.5 GB address-space limit and a 30000x30000 frame: the film cannot be allocated. The
+    // command must say so and exit 1, not abort in std::terminate, and write nothing.
+    const fs::path dir = temp_dir("oom");
+    const std::string cmd = "ulimit -v 1500000; timeout 120 " + std::string(TRESS_BINARY) +
+                            " render " + TRESS_SCENES + "/default.rib --res 30000x30000 -o " +
+                            (dir / "x.exr").string() + " --no-progress 2>&1";
+    const CommandResult r = run_shell(cmd);
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find("tress: error: out of memory"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "x.exr"));
+    fs::remove_all(dir);
+#endif
 }
 
 }  // namespace

@@ -117,15 +117,7 @@ TEST(Pipeline, GeometryIsSplitBandByBand) {
     // band of buckets being rendered wait unsplit, so far fewer than all the leaves (and the
     // pieces still waiting) are held at once.
     constexpr int n = 128;
-    std::string rib = ortho_header(128, 2) + "Option \"limits\" \"bucketsize\" [16 8]\nWorldBegin\n"
-                      "Surface \"constant\"\nTranslate 0 0 5\nCurves \"linear\" [";
-    for (int i = 0; i < n; ++i) rib += "5 ";
-    rib += "] \"nonperiodic\" \"P\" [";
-    for (int i = 0; i < n; ++i) {
-        const float y = -0.95f + 1.9f * i / (n - 1);
-        for (int k = 0; k < 5; ++k) rib += fmt::format("{} {} 0 ", -0.5f + 0.25f * k, y);
-    }
-    rib += "] \"constantwidth\" 0.01\nWorldEnd\n";
+    const std::string rib = stacked_strands_rib(n);
     stats::reset();
     const Image img = render_rib(rib, 2);
     const auto st = stats::snapshot();

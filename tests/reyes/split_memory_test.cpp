@@ -8,7 +8,6 @@
 #include "reyes/split.h"
 #include "reyes/util/stats.h"
 
-#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 namespace tress::test {
@@ -63,15 +62,7 @@ TEST(SplitMemory, ARenderReportsTheRecordsOfTheLeavesInFlight) {
     // entry records of the leaves in flight at its peak band, and far below one record per
     // leaf of the frame.
     constexpr int n = 256;
-    std::string rib = ortho_header(128, 2) + "Option \"limits\" \"bucketsize\" [16 8]\nWorldBegin\n"
-                      "Surface \"constant\"\nTranslate 0 0 5\nCurves \"linear\" [";
-    for (int i = 0; i < n; ++i) rib += "5 ";
-    rib += "] \"nonperiodic\" \"P\" [";
-    for (int i = 0; i < n; ++i) {
-        const float y = -0.95f + 1.9f * i / (n - 1);
-        for (int k = 0; k < 5; ++k) rib += fmt::format("{} {} 0 ", -0.5f + 0.25f * k, y);
-    }
-    rib += "] \"constantwidth\" 0.01\nWorldEnd\n";
+    const std::string rib = stacked_strands_rib(n);
     stats::reset();
     render_rib(rib, 1);
     const auto st = stats::snapshot();

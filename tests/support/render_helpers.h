@@ -5,6 +5,7 @@
 #include "reyes/render.h"
 #include "reyes/scene_builder.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <string>
@@ -36,6 +37,21 @@ inline std::string ortho_header(int res, int samples, const std::string& filter 
            " 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples " +
            std::to_string(samples) + " " + std::to_string(samples) + "\nPixelFilter \"" +
            filter.substr(0, filter.find(' ')) + "\" " + filter.substr(filter.find(' ') + 1) + "\n";
+}
+
+/// n short horizontal linear strands (4 segments each, constant width 0.01) stacked evenly from
+/// top to bottom of the ortho_header(128, 2) frame, in 16x8 buckets: geometry spread over every
+/// band, for tests of the band-by-band split stage.
+inline std::string stacked_strands_rib(int n) {
+    std::string rib = ortho_header(128, 2) + "Option \"limits\" \"bucketsize\" [16 8]\nWorldBegin\n"
+                      "Surface \"constant\"\nTranslate 0 0 5\nCurves \"linear\" [";
+    for (int i = 0; i < n; ++i) rib += "5 ";
+    rib += "] \"nonperiodic\" \"P\" [";
+    for (int i = 0; i < n; ++i) {
+        const float y = -0.95f + 1.9f * i / (n - 1);
+        for (int k = 0; k < 5; ++k) rib += fmt::format("{} {} 0 ", -0.5f + 0.25f * k, y);
+    }
+    return rib + "] \"constantwidth\" 0.01\nWorldEnd\n";
 }
 
 }  // namespace tress::test

@@ -44,11 +44,11 @@ struct RenderOptions {
     OcclusionBuildOptions occlusion;
     /// Shadow-ray Russian roulette: Option "tress" "float shadowroulette" [f], f >= 0 times the
     /// vertex's mean unshadowed sample luminance is the threshold (shading/shadow_roulette.h);
-    /// 0: off. render() passes it to IntegratorSettings::shadow_roulette. The default 0.5
-    /// measured the lowest error at equal cost (scenes/accuracy and the lit frame,
-    /// docs/occlusion.md "Shadow-ray Russian roulette").
+    /// 0: off. render() passes it to IntegratorSettings::shadow_roulette. The default 1
+    /// measured the lowest error at equal cost with the stratified selection (scenes/accuracy,
+    /// docs/occlusion.md "Stratified roulette").
     float shadow_roulette = k_default_shadow_roulette;
-    static constexpr float k_default_shadow_roulette = 0.5f;
+    static constexpr float k_default_shadow_roulette = 1.0f;
 };
 
 struct Scene {

@@ -48,13 +48,9 @@ struct Pending {
     Color3f c;      // weighted, unoccluded contribution
     int light;
     bool shadowed;  // needs a shadow ray (traced unless the roulette dropped it)
-    // The sample's index in its vertex and light (BSDF samples: k_bsdf_sample_bit | i), for
-    // the roulette's random number.
-    uint32_t sample;
     // The roulette's weight of the shadowed result: 1 / p when traced, 0 when dropped (no ray).
     float weight = 1.0f;
 };
-constexpr uint32_t k_bsdf_sample_bit = 0x80000000u;
 
 /// A vertex's slice of the batch's contributions and its sample counts.
 struct VertexRange {
@@ -75,6 +71,11 @@ struct Integrator::Work {
     std::vector<MisAllocation> splits;  // by position in the batch's light list
     std::vector<Vec2f> light_u;             // one vertex's light-sample numbers (sample_n)
     std::vector<LightSample> light_samples;  // and its samples
+    // One vertex's roulette chain: (direction key, pending index) of its samples below the
+    // threshold, in chain order, their probabilities and the selection.
+    std::vector<std::pair<uint32_t, uint32_t>> chain;
+    std::vector<double> chain_p;
+    std::vector<uint8_t> traced;
     bool want_lobes = false;
     int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0, dropped = 0;
     double max_weight = 0.0, max_contribution = 0.0;
@@ -162,7 +163,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, i
         const bool shadowed = light.casts_shadows() && m_occlusion != nullptr;
         // Keeps one sample: mis_weight / pdf is its estimator weight, n its technique's count.
         auto add = [&](const Evaluated& e, const Color3f& L, float mis_weight, float pdf, int n,
-                       const Vec3f& wi, float distance, uint32_t sample) {
+                       const Vec3f& wi, float distance) {
             const float s = e.cos_term * (mis_weight / (pdf * float(n)));
             const Color3f c = e.f * L * s;
             if (!is_finite(c)) {
@@ -172,7 +173,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, i
             w.max_weight = std::max(w.max_weight, double(luminance(e.f)) * e.cos_term *
                                                       mis_weight / pdf);
             w.max_contribution = std::max(w.max_contribution, double(luminance(c)));
-            w.pending.push_back({c, j, shadowed, sample});
+            w.pending.push_back({c, j, shadowed});
             if (w.want_lobes) {
                 std::array<Color3f, k_hair_lobe_count>& lobes = w.lobes.emplace_back();
                 for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] = e.lobes[k] * L * s;
@@ -209,7 +210,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, i
                     ++w.zero;
                     continue;
                 }
-                add(e, ls.Li, mw, ls.pdf, n, ls.wi, ls.distance, uint32_t(i));
+                add(e, ls.Li, mw, ls.pdf, n, ls.wi, ls.distance);
             }
         }
         // BSDF (or uniform) samples; the light is found along the sampled direction.
@@ -253,8 +254,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, i
                     ++w.zero;
                     continue;
                 }
-                add(e, hit.Le, mw, bs.pdf, n, bs.wi, hit.distance,
-                    k_bsdf_sample_bit | uint32_t(i));
+                add(e, hit.Le, mw, bs.pdf, n, bs.wi, hit.distance);
             }
         }
     }
@@ -270,21 +270,33 @@ void Integrator::roulette(uint64_t id, size_t first, size_t first_ray, Work& w) 
         if (w.pending[i].shadowed) sum += double(luminance(w.pending[i].c)), ++count;
     const double t = roulette_threshold(double(m_settings.shadow_roulette), sum, count);
     if (!(t > 0.0)) return;
-    // Rays are in pending order: keep the survivors' rays, packed.
+    // The samples below the threshold, chained by their rays' directions (rays are in pending
+    // order), ties by pending index; one systematic selection decides them all.
+    w.chain.clear();
+    for (size_t i = first, ray = first_ray; i < w.pending.size(); ++i) {
+        if (!w.pending[i].shadowed) continue;
+        if (roulette_probability(double(luminance(w.pending[i].c)), t) < 1.0)
+            w.chain.emplace_back(roulette_order_key(w.rays[ray].dir), uint32_t(i));
+        ++ray;
+    }
+    if (w.chain.empty()) return;
+    std::sort(w.chain.begin(), w.chain.end());
+    w.chain_p.resize(w.chain.size());
+    w.traced.resize(w.chain.size());
+    for (size_t j = 0; j < w.chain.size(); ++j)
+        w.chain_p[j] = roulette_probability(double(luminance(w.pending[w.chain[j].second].c)), t);
+    systematic_selection(w.chain_p, roulette_offset(m_settings.seed, id), w.traced);
+    for (size_t j = 0; j < w.chain.size(); ++j) {
+        Pending& pd = w.pending[w.chain[j].second];
+        pd.weight = w.traced[j] ? float(1.0 / w.chain_p[j]) : 0.0f;
+        w.dropped += !w.traced[j];
+    }
+    // Keep the survivors' rays, packed.
     size_t ray = first_ray, kept = first_ray;
     for (size_t i = first; i < w.pending.size(); ++i) {
-        Pending& pd = w.pending[i];
-        if (!pd.shadowed) continue;
-        const double p = roulette_probability(double(luminance(pd.c)), t);
+        if (!w.pending[i].shadowed) continue;
         const size_t r = ray++;
-        if (p < 1.0) {
-            if (!(roulette_uniform(m_settings.seed, id, pd.light, pd.sample) < p)) {
-                pd.weight = 0.0f;
-                ++w.dropped;
-                continue;
-            }
-            pd.weight = float(1.0 / p);
-        }
+        if (w.pending[i].weight == 0.0f) continue;
         if (kept != r) w.rays[kept] = w.rays[r];
         ++kept;
     }

@@ -3,6 +3,7 @@
 #include "shading/mis.h"
 
 #include "reyes/util/hash.h"
+#include "reyes/util/sampling.h"
 
 #include <fmt/format.h>
 
@@ -63,28 +64,6 @@ MisAllocation MisAllocator::best() const {
         if (m_moment[i] < m_moment[best]) best = i;
     return m_candidates[best];
 }
-
-namespace {
-
-/// Octahedral coordinates in [-1, 1]^2 of a unit direction, and back.
-Vec2f octahedral(const Vec3f& d) {
-    const float l1 = std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
-    Vec2f p(d.x / l1, d.y / l1);
-    if (d.z < 0.0f)
-        p = Vec2f((1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f),
-                  (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f));
-    return p;
-}
-Vec3f from_octahedral(Vec2f p) {
-    Vec3f d(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
-    if (d.z < 0.0f) {
-        d.x = (1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f);
-        d.y = (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f);
-    }
-    return glm::normalize(d);
-}
-
-}  // namespace
 
 uint32_t octahedral_cell(const Vec3f& d, int bins) {
     const Vec2f p = octahedral(d);

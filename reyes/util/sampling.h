@@ -54,6 +54,28 @@ inline Vec3f sample_uniform_cone(Vec2f u, float cos_max) {
 }
 inline float pdf_uniform_cone(float cos_max) { return 1.0f / (k_two_pi * (1.0f - cos_max)); }
 
+/// Octahedral coordinates in [-1, 1]^2 of a unit direction (Engelhardt and Dachsbacher 2008,
+/// "Octahedron environment maps"; Cigolle et al. 2014, "A survey of efficient representations
+/// for independent unit vectors"): the upper hemisphere (z >= 0) maps to the inner diamond, the
+/// lower one is folded over its edges. Continuous on the sphere except along the folds.
+inline Vec2f octahedral(const Vec3f& d) {
+    const float l1 = std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
+    Vec2f p(d.x / l1, d.y / l1);
+    if (d.z < 0.0f)
+        p = Vec2f((1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f),
+                  (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f));
+    return p;
+}
+/// The unit direction of octahedral coordinates p in [-1, 1]^2 (the inverse of octahedral()).
+inline Vec3f from_octahedral(Vec2f p) {
+    Vec3f d(p.x, p.y, 1.0f - std::abs(p.x) - std::abs(p.y));
+    if (d.z < 0.0f) {
+        d.x = (1.0f - std::abs(p.y)) * (p.x >= 0.0f ? 1.0f : -1.0f);
+        d.y = (1.0f - std::abs(p.x)) * (p.y >= 0.0f ? 1.0f : -1.0f);
+    }
+    return glm::normalize(d);
+}
+
 /// Power heuristic (beta = 2) weight of technique f against g, given sample counts and pdfs.
 inline float power_heuristic(float nf, float f_pdf, float ng, float g_pdf) {
     const float f = nf * f_pdf, g = ng * g_pdf;

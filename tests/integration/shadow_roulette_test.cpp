@@ -16,8 +16,11 @@
 #include "shading/occlusion.h"
 #include "shading/shadow_roulette.h"
 
+#include "reyes/util/sampling.h"
+
 #include <cstring>
 #include <map>
+#include <random>
 
 namespace tress::test {
 namespace {
@@ -128,11 +131,12 @@ TEST(ShadowRoulette, ProbabilityIsClampedAndOffIsOne) {
     EXPECT_DOUBLE_EQ(roulette_probability(0.25, 1.0), 0.25);
     EXPECT_EQ(roulette_probability(0.0, 1.0), 1.0);   // cannot be ranked: traced
     EXPECT_EQ(roulette_probability(1e-30, 1.0), k_roulette_min_probability);
-    // The hash: in [0, 1), uniform (mean and the fraction below 1/4 over 10^5 samples).
+    // The per-vertex offset: in [0, 1), uniform (mean and the fraction below 1/4 over 10^5
+    // vertices).
     double sum = 0.0;
     int below = 0;
     for (uint32_t i = 0; i < 100000; ++i) {
-        const double u = roulette_uniform(3, 12345, int(i % 3), i);
+        const double u = roulette_offset(3, 12345 + uint64_t(i) * 7919);
         ASSERT_GE(u, 0.0);
         ASSERT_LT(u, 1.0);
         sum += u;
@@ -140,6 +144,56 @@ TEST(ShadowRoulette, ProbabilityIsClampedAndOffIsOne) {
     }
     EXPECT_NEAR(sum / 1e5, 0.5, 5.0 * std::sqrt(1.0 / 12.0 / 1e5));
     EXPECT_NEAR(below / 1e5, 0.25, 5.0 * std::sqrt(0.25 * 0.75 / 1e5));
+}
+
+TEST(ShadowRoulette, SystematicSelectionTracesEachSampleWithItsProbability) {
+    // A chain of tiny, middling, near-one and certain probabilities. Over a grid of K offsets the
+    // offsets that trace sample j form one interval (mod 1) of length p_j, so their count is
+    // within one of p_j K; and each offset traces floor or ceil of the sum.
+    std::vector<double> p;
+    for (int j = 0; j < 40; ++j)
+        p.push_back(j % 5 == 0   ? 1e-4 * (j + 1)
+                    : j % 5 == 1 ? 0.37
+                    : j % 5 == 2 ? 0.999
+                    : j % 5 == 3 ? 1.0
+                                 : 0.05 + 0.02 * j);
+    double total = 0.0;
+    for (double x : p) total += x;
+    constexpr int k_offsets = 1 << 16;
+    std::vector<int> traced_count(p.size(), 0);
+    std::vector<uint8_t> traced(p.size());
+    for (int k = 0; k < k_offsets; ++k) {
+        systematic_selection(p, (k + 0.5) / k_offsets, traced);
+        int n = 0;
+        for (size_t j = 0; j < p.size(); ++j) traced_count[j] += traced[j], n += traced[j];
+        ASSERT_TRUE(n == int(std::floor(total)) || n == int(std::ceil(total)))
+            << "offset " << k << ": " << n << " traced of a sum " << total;
+    }
+    for (size_t j = 0; j < p.size(); ++j)
+        EXPECT_NEAR(double(traced_count[j]) / k_offsets, p[j], 1.0 / k_offsets + 1e-12)
+            << "sample " << j;
+}
+
+TEST(ShadowRoulette, OrderKeyIsTheMortonCodeOfTheOctahedralMap) {
+    // Directions in one cell of a 2^L x 2^L octahedral grid share the key's top 2L bits (so the
+    // chain visits a cell's directions together), and the cell's index interleaves x and y.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    constexpr int k_level = 5;
+    for (int i = 0; i < 20000; ++i) {
+        const Vec3f d = sample_uniform_sphere(Vec2f(u(rng), u(rng)));
+        const Vec2f o = octahedral(d);
+        auto cell = [](float c) {
+            return std::min(uint32_t((c * 0.5f + 0.5f) * float(1 << k_level)), (1u << k_level) - 1);
+        };
+        const uint32_t cx = cell(o.x), cy = cell(o.y);
+        uint32_t expected = 0;
+        for (int b = 0; b < k_level; ++b)
+            expected |= ((cx >> b) & 1u) << (2 * b) | ((cy >> b) & 1u) << (2 * b + 1);
+        ASSERT_EQ(roulette_order_key(d) >> (32 - 2 * k_level), expected) << "direction " << i;
+    }
+    // Not-a-number directions (a bug upstream) still get a key instead of undefined behaviour.
+    EXPECT_EQ(roulette_order_key(Vec3f(std::nanf(""), 0.0f, 0.0f)), 0u);
 }
 
 TEST(ShadowRoulette, UnbiasedAgainstRouletteOffWithTheSameSamples) {

@@ -161,17 +161,23 @@ Vec3f bowl_light_centre() {
            k_bowl_light_distance * Vec3f(std::sin(k_bowl_tilt), 0.0f, -std::cos(k_bowl_tilt));
 }
 
+/// The acne tests compare a render's lit pixels bit for bit with the render whose surface casts
+/// nothing (no occluders, so no shadow rays and no roulette): the roulette, which would add its
+/// own noise to the first only, is off.
+constexpr const char* k_exact_visibility = "Option \"tress\" \"float shadowroulette\" [0]\n";
+
 std::string bowl_scene(const std::string& bowl_attrs) {
     const Vec3f c = bowl_light_centre();
     return fmt::format(
         "Format 48 48 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\nPixelSamples 2 2\n"
-        "PixelFilter \"box\" 1 1\nWorldBegin\n"
+        "PixelFilter \"box\" 1 1\n{}WorldBegin\n"
         "AttributeBegin\nTranslate {} {} {}\nScale {} {} 1\nLight \"PxrRectLight\" \"key\" "
         "\"float intensity\" [3000] \"int twoSided\" [1] \"int camera\" [0]\nAttributeEnd\n"
         "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
         "AttributeBegin\n{}Surface \"matte\" \"Kd\" [1]\nTranslate 0 0 {}\nSphere 1 0 1 360\n"
         "AttributeEnd\nWorldEnd\n",
-        c.x, c.y, c.z, 2.0f * k_bowl_light_half, 2.0f * k_bowl_light_half, bowl_attrs, k_bowl_z);
+        k_exact_visibility, c.x, c.y, c.z, 2.0f * k_bowl_light_half, 2.0f * k_bowl_light_half,
+        bowl_attrs, k_bowl_z);
 }
 
 /// For the bowl point seen through screen point (sx, sy) and a light point: 1 when the segment
@@ -256,14 +262,14 @@ TEST(Shadows, AConcaveSubdivisionDishLitAlongItsAxisIsNowhereShadowed) {
     auto scene = [&](const std::string& attrs) {
         return fmt::format(
             "Format 40 40 1\nScreenWindow -1 1 -1 1\nProjection \"orthographic\"\n"
-            "PixelSamples 2 2\nPixelFilter \"box\" 1 1\nWorldBegin\n"
+            "PixelSamples 2 2\nPixelFilter \"box\" 1 1\n{}WorldBegin\n"
             "AttributeBegin\nTranslate 0 0 -15\nScale 0.6 0.6 1\nLight \"PxrRectLight\" \"key\" "
             "\"float intensity\" [3000] \"int twoSided\" [1] \"int camera\" [0]\nAttributeEnd\n"
             "Attribute \"tress\" \"int lightsamples\" [4] \"int bsdfsamples\" [4]\n"
             "AttributeBegin\n{}Surface \"matte\" \"Kd\" [1]\nTranslate 0 0 5\n"
             "SubdivisionMesh \"catmull-clark\" [4 4 4 4 4 4 4 4 4] [{}] [\"interpolateboundary\"] "
             "[0 0] [] [] \"P\" [{}]\nAttributeEnd\nWorldEnd\n",
-            attrs, indices, points);
+            k_exact_visibility, attrs, indices, points);
     };
     const Image shadowed = render_rib(scene(""));
     const Image no_cast = render_rib(scene("Attribute \"visibility\" \"int transmission\" [0]\n"));

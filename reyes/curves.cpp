@@ -4,6 +4,10 @@
 #include "reyes/util/hash.h"
 #include "shading/occlusion.h"
 
+#include <emmintrin.h>
+
+#include <algorithm>
+
 namespace tress {
 
 namespace {
@@ -234,6 +238,148 @@ private:
     float* m_data;
 };
 
+// hash_combine({a, k}) for one a and many k (a grid's vertex ids): reyes/util/hash.h's recurrence
+// with its first round, which depends on a alone, done once.
+class VertexIds {
+public:
+    constexpr explicit VertexIds(uint64_t a)
+        : m_h(hash_combine({a})), m_add(k_golden + (m_h << 6) + (m_h >> 2)) {}
+    constexpr uint64_t operator()(uint64_t k) const { return mix64(m_h ^ (k + m_add)); }
+
+private:
+    static constexpr uint64_t k_golden = 0x9e3779b97f4a7c15ull;  // hash_combine's constant
+    uint64_t m_h, m_add;
+};
+static_assert(VertexIds(0)(0) == hash_combine({0, 0}));
+static_assert(VertexIds(0x123456789abcdefull)(77) == hash_combine({0x123456789abcdefull, 77}));
+static_assert(VertexIds(~0ull)(~0ull) == hash_combine({~0ull, ~0ull}));
+
+/// The frame of one diced row: its centre, unit tangent, unit sideways direction and normal, and
+/// its width.
+struct RowFrame {
+    Vec3f P, T, side, normal;
+    float width;
+};
+
+// One row's frame from its channel values and derivatives (`value`, `dvalue`, stride floats).
+RowFrame row_frame(const CurveData& d, const float* q, const float* value, const float* dvalue,
+                   const Vec3f& previous_T, const Camera& camera) {
+    const int stride = d.stride();
+    RowFrame f;
+    f.P = Vec3f(value[0], value[1], value[2]);
+    // The tangent: the derivative, or the chord where CVs coincide, or the previous tangent.
+    Vec3f T(dvalue[0], dvalue[1], dvalue[2]);
+    if (!(glm::dot(T, T) > 1e-30f)) {
+        T = Vec3f(q[3 * stride] - q[0], q[3 * stride + 1] - q[1], q[3 * stride + 2] - q[2]);
+        if (!(glm::dot(T, T) > 1e-30f)) T = previous_T != Vec3f(0.0f) ? previous_T : Vec3f(0, 1, 0);
+    }
+    T = glm::normalize(T);
+    const Vec3f view = camera.view_vector(f.P);
+    Vec3f side(0.0f), normal(0.0f);
+    if (d.ch_N >= 0) {
+        const Vec3f N(value[d.ch_N], value[d.ch_N + 1], value[d.ch_N + 2]);
+        side = glm::cross(N, T);
+        normal = N;
+    }
+    if (!(glm::dot(side, side) > 1e-20f)) {
+        // Camera-facing: sideways is perpendicular to the tangent and the view vector.
+        side = glm::cross(T, view);
+        normal = Vec3f(0.0f);
+    }
+    if (!(glm::dot(side, side) > 1e-20f)) {
+        Vec3f b2;
+        coordinate_system(T, side, b2);  // looking straight down the fibre
+    }
+    side = glm::normalize(side);
+    if (normal == Vec3f(0.0f)) {
+        normal = glm::cross(side, T);
+        if (glm::dot(normal, view) < 0.0f) normal = -normal;
+    } else {
+        normal = glm::normalize(normal - T * glm::dot(normal, T));
+    }
+    f.T = T;
+    f.side = side;
+    f.normal = normal;
+    f.width = std::abs(value[3]);
+    return f;
+}
+
+// The frames of four rows (at t[0..3]) of a camera-facing ribbon (no N), one row per SSE lane:
+// each lane performs row_frame()'s operations in the same order (the Bernstein weights of
+// bernstein(), each channel as ((w0 q0 + w1 q1) + w2 q2) + w3 q3, glm::dot as (x x + y y) + z z,
+// glm::normalize as v * (1 / sqrt(dot(v, v))), glm::cross, the view vector -normalize(P) or
+// (0, 0, -1)), so every row equals row_frame() bit for bit. Returns false when a row needs
+// one of row_frame()'s fallbacks (a degenerate derivative or side): the caller then uses it.
+bool facing_frames4(const float* q, int stride, const float t[4], bool perspective,
+                    RowFrame out[4]) {
+    const __m128 vt = _mm_loadu_ps(t);
+    const __m128 one = _mm_set1_ps(1.0f), three = _mm_set1_ps(3.0f), six = _mm_set1_ps(6.0f);
+    const __m128 s = _mm_sub_ps(one, vt);
+    const __m128 w0 = _mm_mul_ps(_mm_mul_ps(s, s), s);
+    const __m128 w1 = _mm_mul_ps(_mm_mul_ps(_mm_mul_ps(three, vt), s), s);
+    const __m128 w2 = _mm_mul_ps(_mm_mul_ps(_mm_mul_ps(three, vt), vt), s);
+    const __m128 w3 = _mm_mul_ps(_mm_mul_ps(vt, vt), vt);
+    const __m128 d0 = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(-3.0f), s), s);
+    const __m128 d1 = _mm_sub_ps(_mm_mul_ps(_mm_mul_ps(three, s), s),
+                                 _mm_mul_ps(_mm_mul_ps(six, vt), s));
+    const __m128 d2 = _mm_sub_ps(_mm_mul_ps(_mm_mul_ps(six, vt), s),
+                                 _mm_mul_ps(_mm_mul_ps(three, vt), vt));
+    const __m128 d3 = _mm_mul_ps(_mm_mul_ps(three, vt), vt);
+    auto channel = [&](__m128 a, __m128 b, __m128 c, __m128 e, int k) {
+        __m128 r = _mm_add_ps(_mm_mul_ps(a, _mm_set1_ps(q[k])),
+                              _mm_mul_ps(b, _mm_set1_ps(q[stride + k])));
+        r = _mm_add_ps(r, _mm_mul_ps(c, _mm_set1_ps(q[2 * stride + k])));
+        return _mm_add_ps(r, _mm_mul_ps(e, _mm_set1_ps(q[3 * stride + k])));
+    };
+    auto dot = [](__m128 ax, __m128 ay, __m128 az, __m128 bx, __m128 by, __m128 bz) {
+        return _mm_add_ps(_mm_add_ps(_mm_mul_ps(ax, bx), _mm_mul_ps(ay, by)), _mm_mul_ps(az, bz));
+    };
+    const __m128 sign = _mm_set1_ps(-0.0f);
+    const __m128 px = channel(w0, w1, w2, w3, 0), py = channel(w0, w1, w2, w3, 1);
+    const __m128 pz = channel(w0, w1, w2, w3, 2);
+    const __m128 width = _mm_andnot_ps(sign, channel(w0, w1, w2, w3, 3));
+    __m128 tx = channel(d0, d1, d2, d3, 0), ty = channel(d0, d1, d2, d3, 1);
+    __m128 tz = channel(d0, d1, d2, d3, 2);
+    const __m128 tt = dot(tx, ty, tz, tx, ty, tz);
+    __m128 ok = _mm_cmpgt_ps(tt, _mm_set1_ps(1e-30f));
+    const __m128 inv_t = _mm_div_ps(one, _mm_sqrt_ps(tt));
+    tx = _mm_mul_ps(tx, inv_t), ty = _mm_mul_ps(ty, inv_t), tz = _mm_mul_ps(tz, inv_t);
+    __m128 vx = _mm_setzero_ps(), vy = _mm_setzero_ps(), vz = _mm_set1_ps(-1.0f);
+    if (perspective) {
+        const __m128 inv_p = _mm_div_ps(one, _mm_sqrt_ps(dot(px, py, pz, px, py, pz)));
+        vx = _mm_xor_ps(_mm_mul_ps(px, inv_p), sign);
+        vy = _mm_xor_ps(_mm_mul_ps(py, inv_p), sign);
+        vz = _mm_xor_ps(_mm_mul_ps(pz, inv_p), sign);
+    }
+    // side = cross(T, view), then normalised.
+    __m128 sx = _mm_sub_ps(_mm_mul_ps(ty, vz), _mm_mul_ps(vy, tz));
+    __m128 sy = _mm_sub_ps(_mm_mul_ps(tz, vx), _mm_mul_ps(vz, tx));
+    __m128 sz = _mm_sub_ps(_mm_mul_ps(tx, vy), _mm_mul_ps(vx, ty));
+    const __m128 ss = dot(sx, sy, sz, sx, sy, sz);
+    ok = _mm_and_ps(ok, _mm_cmpgt_ps(ss, _mm_set1_ps(1e-20f)));
+    if (_mm_movemask_ps(ok) != 0xf) return false;
+    const __m128 inv_s = _mm_div_ps(one, _mm_sqrt_ps(ss));
+    sx = _mm_mul_ps(sx, inv_s), sy = _mm_mul_ps(sy, inv_s), sz = _mm_mul_ps(sz, inv_s);
+    // normal = cross(side, T), facing the viewer.
+    __m128 nx = _mm_sub_ps(_mm_mul_ps(sy, tz), _mm_mul_ps(ty, sz));
+    __m128 ny = _mm_sub_ps(_mm_mul_ps(sz, tx), _mm_mul_ps(tz, sx));
+    __m128 nz = _mm_sub_ps(_mm_mul_ps(sx, ty), _mm_mul_ps(tx, sy));
+    const __m128 flip =
+        _mm_and_ps(_mm_cmplt_ps(dot(nx, ny, nz, vx, vy, vz), _mm_setzero_ps()), sign);
+    nx = _mm_xor_ps(nx, flip), ny = _mm_xor_ps(ny, flip), nz = _mm_xor_ps(nz, flip);
+    alignas(16) float lanes[13][4];
+    const __m128 all[13] = {px, py, pz, tx, ty, tz, sx, sy, sz, nx, ny, nz, width};
+    for (int c = 0; c < 13; ++c) _mm_store_ps(lanes[c], all[c]);
+    for (int r = 0; r < 4; ++r) {
+        out[r].P = Vec3f(lanes[0][r], lanes[1][r], lanes[2][r]);
+        out[r].T = Vec3f(lanes[3][r], lanes[4][r], lanes[5][r]);
+        out[r].side = Vec3f(lanes[6][r], lanes[7][r], lanes[8][r]);
+        out[r].normal = Vec3f(lanes[9][r], lanes[10][r], lanes[11][r]);
+        out[r].width = lanes[12][r];
+    }
+    return true;
+}
+
 }  // namespace
 
 void CurveSegment::sub_controls(float* out) const {
@@ -308,70 +454,75 @@ void CurveSegment::dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const {
     const int local_segment = m_segment - d.first_segment(m_curve);
     const float nsegs = static_cast<float>(d.segment_count(m_curve));
     const Camera& camera = *ctx.camera;
+    const bool perspective = camera.projection() == ProjectionKind::perspective;
+    const VertexIds vertex_id(id());
+    // u of each column, the same in every row.
+    Scratch us(static_cast<size_t>(nu));
+    for (int i = 0; i < nu; ++i) us[size_t(i)] = i / float(nu - 1);
+    Vec3f* const out_P = grid.P.data();
+    Vec3f* const out_N = grid.N.data();
+    Vec3f* const out_T = grid.T.data();
+    float* const out_u = grid.u.data();
+    float* const out_v = grid.v.data();
+    float* const out_width = grid.width.data();
+    Color3f* const out_Cs = grid.Cs.data();
+    Color3f* const out_Os = grid.Os.data();
+    uint64_t* const out_id = grid.id.data();
     Vec3f previous_T(0.0f);
-    for (int j = 0; j < nv; ++j) {
-        const float t = j / float(nv - 1);
-        float w[4], dw[4];
-        bernstein(t, w, dw);
-        for (int k = 0; k < stride; ++k) {
-            value[k] = w[0] * q[k] + w[1] * q[stride + k] + w[2] * q[2 * stride + k] + w[3] * q[3 * stride + k];
-            dvalue[k] = dw[0] * q[k] + dw[1] * q[stride + k] + dw[2] * q[2 * stride + k] + dw[3] * q[3 * stride + k];
-        }
-        const Vec3f P(value[0], value[1], value[2]);
-        // The tangent: the derivative, or the chord where CVs coincide, or the previous tangent.
-        Vec3f T(dvalue[0], dvalue[1], dvalue[2]);
-        if (!(glm::dot(T, T) > 1e-30f)) {
-            T = Vec3f(q[3 * stride] - q[0], q[3 * stride + 1] - q[1], q[3 * stride + 2] - q[2]);
-            if (!(glm::dot(T, T) > 1e-30f)) T = previous_T != Vec3f(0.0f) ? previous_T : Vec3f(0, 1, 0);
-        }
-        T = glm::normalize(T);
-        previous_T = T;
-        const Vec3f view = camera.view_vector(P);
-        Vec3f side(0.0f), normal(0.0f);
-        if (d.ch_N >= 0) {
-            const Vec3f N(value[d.ch_N], value[d.ch_N + 1], value[d.ch_N + 2]);
-            side = glm::cross(N, T);
-            normal = N;
-        }
-        if (!(glm::dot(side, side) > 1e-20f)) {
-            // Camera-facing: sideways is perpendicular to the tangent and the view vector.
-            side = glm::cross(T, view);
-            normal = Vec3f(0.0f);
-        }
-        if (!(glm::dot(side, side) > 1e-20f)) {
-            Vec3f b2;
-            coordinate_system(T, side, b2);  // looking straight down the fibre
-        }
-        side = glm::normalize(side);
-        if (normal == Vec3f(0.0f)) {
-            normal = glm::cross(side, T);
-            if (glm::dot(normal, view) < 0.0f) normal = -normal;
-        } else {
-            normal = glm::normalize(normal - T * glm::dot(normal, T));
-        }
-        const float width = std::abs(value[3]);
-        const Color3f Cs = d.ch_Cs >= 0 ? Color3f(value[d.ch_Cs], value[d.ch_Cs + 1], value[d.ch_Cs + 2])
-                                        : d.constant_Cs;
-        const Color3f Os = d.ch_Os >= 0 ? Color3f(value[d.ch_Os], value[d.ch_Os + 1], value[d.ch_Os + 2])
-                                        : d.constant_Os;
-        const float v_curve = (local_segment + glm::mix(m_t0, m_t1, t)) / nsegs;
-        for (int i = 0; i < nu; ++i) {
-            const float u = i / float(nu - 1);
-            const int k = grid.index(i, j);
-            grid.P[k] = P + ((u - 0.5f) * width) * side;
-            grid.N[k] = normal;
-            grid.T[k] = T;
-            grid.u[k] = u;
-            grid.v[k] = v_curve;
-            grid.width[k] = width;
-            grid.Cs[k] = Cs;
-            grid.Os[k] = Os;
-            grid.id[k] = hash_combine({id(), uint64_t(k)});
-            for (size_t e = 0; e < d.extras.size(); ++e) {
-                const CurveData::Extra& ex = d.extras[e];
-                float* dst = &grid.primvars[e].values[size_t(k) * ex.components];
-                for (int m = 0; m < ex.components; ++m)
-                    dst[m] = ex.channel >= 0 ? value[ex.channel + m] : ex.value[m];
+    // Rows four at a time: camera-facing frames from facing_frames4, else (normals given, or a
+    // row of the four needs a fallback) row by row.
+    RowFrame frames[4];
+    for (int j0 = 0; j0 < nv; j0 += 4) {
+        const int count = std::min(4, nv - j0);
+        float ts[4];
+        for (int r = 0; r < 4; ++r) ts[r] = (j0 + std::min(r, count - 1)) / float(nv - 1);
+        const bool four = d.ch_N < 0 && facing_frames4(q.data(), stride, ts, perspective, frames);
+        for (int r = 0; r < count; ++r) {
+            const int j = j0 + r;
+            const float t = ts[r];
+            float w[4], dw[4];
+            bernstein(t, w, dw);
+            RowFrame& f = frames[r];
+            if (four) {
+                // The other channels (colours, extras) of the row.
+                for (int k = 4; k < stride; ++k)
+                    value[k] = w[0] * q[k] + w[1] * q[stride + k] + w[2] * q[2 * stride + k] +
+                               w[3] * q[3 * stride + k];
+            } else {
+                for (int k = 0; k < stride; ++k) {
+                    value[k] = w[0] * q[k] + w[1] * q[stride + k] + w[2] * q[2 * stride + k] +
+                               w[3] * q[3 * stride + k];
+                    dvalue[k] = dw[0] * q[k] + dw[1] * q[stride + k] + dw[2] * q[2 * stride + k] +
+                                dw[3] * q[3 * stride + k];
+                }
+                f = row_frame(d, q.data(), value.data(), dvalue.data(), previous_T, camera);
+            }
+            previous_T = f.T;
+            const Color3f Cs = d.ch_Cs >= 0
+                                   ? Color3f(value[d.ch_Cs], value[d.ch_Cs + 1], value[d.ch_Cs + 2])
+                                   : d.constant_Cs;
+            const Color3f Os = d.ch_Os >= 0
+                                   ? Color3f(value[d.ch_Os], value[d.ch_Os + 1], value[d.ch_Os + 2])
+                                   : d.constant_Os;
+            const float v_curve = (local_segment + glm::mix(m_t0, m_t1, t)) / nsegs;
+            for (int i = 0; i < nu; ++i) {
+                const float u = us[size_t(i)];
+                const int k = grid.index(i, j);
+                out_P[k] = f.P + ((u - 0.5f) * f.width) * f.side;
+                out_N[k] = f.normal;
+                out_T[k] = f.T;
+                out_u[k] = u;
+                out_v[k] = v_curve;
+                out_width[k] = f.width;
+                out_Cs[k] = Cs;
+                out_Os[k] = Os;
+                out_id[k] = vertex_id(uint64_t(k));
+                for (size_t e = 0; e < d.extras.size(); ++e) {
+                    const CurveData::Extra& ex = d.extras[e];
+                    float* dst = &grid.primvars[e].values[size_t(k) * ex.components];
+                    for (int m = 0; m < ex.components; ++m)
+                        dst[m] = ex.channel >= 0 ? value[ex.channel + m] : ex.value[m];
+                }
             }
         }
     }

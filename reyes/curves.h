@@ -3,7 +3,9 @@
 // curves -> curve -> span of segments -> segment.
 // Dicing makes a ribbon grid two (or more) vertices across and n along: without N the ribbon faces
 // the camera, its sideways direction recomputed at every diced vertex from the tangent and the
-// view vector; with N it lies perpendicular to N.
+// view vector; with N it lies perpendicular to N. Each row's frame is computed once (camera-facing
+// ribbons four rows at a time, one per SSE lane, with the scalar operations in the scalar order,
+// so the grid is the scalar one bit for bit) and written to the row's vertices.
 // Spatial order: the curves are stored in Morton order (curve_data.h), so halving a range of curves
 // halves it in space, and one curve splits into halves of its segment range before single
 // segments; pieces below the band of buckets being rendered thus wait in a few large, tight pieces.

@@ -1,6 +1,7 @@
 #include "reyes/render.h"
 
 #include "reyes/film.h"
+#include "reyes/grid_pool.h"
 #include "reyes/hider.h"
 #include "reyes/shade.h"
 #include "reyes/split.h"
@@ -193,12 +194,14 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     std::vector<char> column_done(static_cast<size_t>(nbx), 0);
     int done_prefix = 0;
     std::vector<std::vector<Leaf*>> to_free(static_cast<size_t>(nbx));
+    // A freed grid goes back to the pool with its arrays, for a later grid of its size.
+    ShadedGridPool grid_pool;
     auto free_grid = [&](Leaf& leaf) {
         const ShadedGrid* g = leaf.grid();
         if (!g) return;
         grid_bytes -= static_cast<int64_t>(g->memory_bytes());
         leaf.ready.store(nullptr, std::memory_order_relaxed);
-        delete g;
+        grid_pool.release(g);
     };
     // What a worker loop reuses from bucket to bucket (allocated once per loop, not per bucket).
     struct Scratch {
@@ -304,7 +307,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 s_grids.add();
                 s_grid_vertices.add(grid.vertex_count());
                 ++diced;
-                auto shaded = std::make_unique<ShadedGrid>();
+                std::unique_ptr<ShadedGrid> shaded = grid_pool.acquire(grid.vertex_count());
                 shade_grid(grid, sctx, *shaded);
                 const int64_t now = grid_bytes += static_cast<int64_t>(shaded->memory_bytes());
                 int64_t peak = peak_grid_bytes.load();

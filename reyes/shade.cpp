@@ -257,17 +257,20 @@ void compute_band_bounds(ShadedGrid& g) {
     const int rows = std::max(g.nv - 1, 0);
     g.band_bounds.assign(size_t(rows + ShadedGrid::k_band_rows - 1) / ShadedGrid::k_band_rows,
                          Bounds2f());
+    const Vec3f* const raster = g.raster.data();
     for (size_t b = 0; b < g.band_bounds.size(); ++b) {
-        Bounds2f& bb = g.band_bounds[b];
+        // In a local, so that it stays in registers.
+        Bounds2f bb;
         const int j0 = static_cast<int>(b) * ShadedGrid::k_band_rows;
         const int j1 = std::min(j0 + ShadedGrid::k_band_rows, g.nv - 1);
         for (int k = j0 * g.nu; k < (j1 + 1) * g.nu; ++k) {
-            const Vec3f& r = g.raster[k];
+            const Vec3f& r = raster[k];
             if (r.x < bb.min.x) bb.min.x = r.x;
             if (r.x > bb.max.x) bb.max.x = r.x;
             if (r.y < bb.min.y) bb.min.y = r.y;
             if (r.y > bb.max.y) bb.max.y = r.y;
         }
+        g.band_bounds[b] = bb;
     }
 }
 
@@ -288,22 +291,32 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     out.aov.assign(size_t(n) * ctx.aov_floats, 0.0f);
     out.deferred.reset();
     out.chunk_rows = 1;
-    out.raster_bound = Bounds2f();
-    out.zmin = k_infinity;
-    // An opaque grid keeps no opacities (the hider reads none): a third of its memory.
+    // An opaque grid keeps no opacities (the hider reads none): a third of its memory. A vertex
+    // is opaque when its clamped opacity is 1, i.e. when every component is >= 1 (NaN is not).
     auto opacity = [&](int k) { return glm::clamp(grid.Os[k], Color3f(0.0f), Color3f(1.0f)); };
-    out.opaque = true;
-    for (int k = 0; k < n && out.opaque; ++k) out.opaque = opacity(k) == Color3f(1.0f);
+    bool opaque = true;
+    for (int k = 0; k < n && opaque; ++k) {
+        const Color3f& o = grid.Os[k];
+        opaque = o.x >= 1.0f && o.y >= 1.0f && o.z >= 1.0f;
+    }
+    out.opaque = opaque;
     out.Oi.clear();
     if (!out.opaque) {
         out.Oi.resize(n);
         for (int k = 0; k < n; ++k) out.Oi[k] = opacity(k);
     }
+    // Bound and depth in locals: kept in registers, not reloaded after every store to raster.
+    Bounds2f bound;
+    float zmin = k_infinity;
+    Vec3f* const raster = out.raster.data();
     for (int k = 0; k < n; ++k) {
-        out.raster[k] = camera.raster_from_camera(grid.P[k]);
-        out.raster_bound.extend(Vec2f(out.raster[k]));
-        out.zmin = std::min(out.zmin, out.raster[k].z);
+        const Vec3f r = camera.raster_from_camera(grid.P[k]);
+        raster[k] = r;
+        bound.extend(Vec2f(r));
+        zmin = std::min(zmin, r.z);
     }
+    out.raster_bound = bound;
+    out.zmin = zmin;
     compute_band_bounds(out);
 
     const Material& material = *grid.attributes->material;
@@ -322,6 +335,8 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
                 std::fill(out.Ci.begin(), out.Ci.end(), Color3f(0.0f));
                 break;
             }
+            // Black until a chunk is lit (a recycled grid would otherwise hold its last colours).
+            std::fill(out.Ci.begin(), out.Ci.end(), Color3f(0.0f));
             const bool hair = material.kind == SurfaceKind::hair && grid.kind == GridKind::hair;
             auto d = std::make_shared<DeferredLighting>();
             d->ctx = &ctx;

@@ -36,17 +36,28 @@ const stats::Counter s_grids("grids/diced");
 const stats::Counter s_grid_vertices("grids/vertices");
 const stats::Counter s_culled_occlusion("grids/culled by occlusion (bucket visits)");
 const stats::Counter s_never_diced("grids/never diced (hidden in every bucket)");
+const stats::Counter s_nodes("geometry/pieces waiting unsplit in the bucket lists");
+const stats::Counter s_opened("geometry/pieces opened in the buckets");
+const stats::Counter s_culled_pieces("geometry/pieces culled unsplit (bucket visits)");
+const stats::Counter s_never_opened("geometry/pieces never opened (hidden in every bucket)");
+// Children whose bound pokes out of their piece's: culling the piece would not be exact. Zero
+// for the kinds that wait unsplit (LeafCollector::defers()); tests check it.
+const stats::Counter s_outside("geometry/children outside their piece's bound");
 const stats::Counter s_pixel_samples("hider/pixel samples");
 const stats::Counter s_buckets("hider/buckets");
 const stats::Counter s_peak_pieces("memory/peak leaves and waiting pieces in flight");
 const stats::Counter s_peak_entries("memory/peak bucket entries of a band");
 const stats::Counter s_peak_grid_bytes("memory/peak shaded grids in flight", stats::Kind::bytes);
-// Leaf records (in their blocks), the band's records of the leaves in flight and its bucket
-// lists, and the pieces waiting unsplit, counted from the records' sizes at the largest band.
+// Leaf and piece records (in their blocks), the band's records of the leaves and pieces in
+// flight and its bucket lists, the children of opened pieces, and the pieces waiting for a later
+// band, counted from the records' sizes at the largest band.
 const stats::Counter s_peak_split_bytes("memory/peak leaves, pieces and bucket lists",
                                         stats::Kind::bytes);
 const stats::Counter s_time_split("time/bound+split", stats::Kind::time_ns);
 const stats::Counter s_time_dice("time/dice", stats::Kind::time_ns);
+// Thread time of the buckets splitting the pieces they open (time/bound+split is the split
+// stage's wall time).
+const stats::Counter s_time_open("time/open pieces (thread)", stats::Kind::time_ns);
 // Thread time of the buckets' leaf loops (occlusion tests and sampling, less dicing and
 // shading) and of resolving the samples.
 const stats::Counter s_time_hide("time/hide", stats::Kind::time_ns);
@@ -147,7 +158,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         };
         return Vec2i(std::max(0, column(r.min.x - pad_x)), std::min(nbx - 1, column(r.max.x + pad_x)));
     };
-    LeafCollector collector(scene, ctx, region, bands, bucket_columns);
+    LeafCollector collector(scene, ctx, region, bands, bucket_columns,
+                            std::max(0, settings.defer_piece_buckets));
     s_primitives.add(static_cast<int64_t>(scene.primitives.size()));
     // pending[band]: pieces not split yet because their bound starts in that band.
     std::vector<std::vector<Piece>> pending(nby);
@@ -155,7 +167,10 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         // Camera-invisible primitives still cast shadows (the occlusion scene has them).
         if (p->attributes().camera_visible)
             pending[0].push_back(Piece{PieceHandle::borrowed(p.get()), 0, 0});
-    std::vector<BucketEntry> active;  // the leaves whose bands reach the current band
+    std::vector<BucketEntry> active;  // the leaves and pieces whose bands reach the current band
+    // pending_entries[band]: children of opened pieces whose first band is that later band.
+    std::vector<std::vector<BucketEntry>> pending_entries(nby);
+    int64_t pending_entry_count = 0;
     // The leaves over each bucket column of the band, in one part per thread that listed them:
     // indices into `active` (4 bytes per leaf and column; each bucket copies the entries it
     // sorts into its worker's reused list, so the band holds no copy of an entry per bucket).
@@ -184,6 +199,11 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     film.crop_y0 = cy0;
 
     std::atomic<int64_t> grid_bytes{0}, peak_grid_bytes{0}, diced{0};
+    // The children arrays of the pieces opened and not yet handed on (bytes), pieces opened.
+    std::atomic<int64_t> child_bytes{0}, opened{0};
+    // The threads' leaves and pieces (their blocks by last band), made by the split stage and by
+    // the buckets that open pieces.
+    tbb::enumerable_thread_specific<SplitOutput> locals;
     std::atomic<int> next_bucket{0}, done_buckets{0};
     // Grids are freed by bucket column: a leaf's grid once every bucket of its last band up to
     // its last column is done (the band's buckets are taken left to right, so this lags the
@@ -204,6 +224,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     struct Scratch {
         std::optional<BucketHider> hider;
         std::vector<BucketEntry> list;
+        std::vector<BucketEntry> heap;  // the children of the pieces opened, nearest on top
         std::vector<Leaf*> freeing;
     };
     auto render_bucket = [&](int bx, int by, Scratch& scratch) {
@@ -243,11 +264,11 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             }
         }
         // Entries have distinct (zmin, order) keys, so the sorted list does not depend on the
-        // parts' order.
-        std::sort(list.begin(), list.end(), [](const BucketEntry& a, const BucketEntry& c) {
-            return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
-        });
-        int64_t culled = 0;
+        // parts' order (pieces share their request's id, but a piece never samples: which of two
+        // with one key goes first changes nothing).
+        std::sort(list.begin(), list.end(),
+                  [](const BucketEntry& a, const BucketEntry& c) { return nearer(a, c); });
+        int64_t culled = 0, culled_pieces = 0;
         std::vector<Leaf*>& mine_to_free = to_free[size_t(bx)];
         // time/hide is this loop's time less the dicing and shading done in it (two clock reads
         // per bucket and per grid diced, not per leaf sampled).
@@ -265,27 +286,72 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             const BucketEntry& a = list[i];
             const bool occ = hider.occluded(a.raster, a.zmin);
             ahead_occluded[i & (k_ring - 1)] = occ;
-            if (!occ) __builtin_prefetch(a.leaf);
+            if (!occ) __builtin_prefetch(reinterpret_cast<const void*>(a.item & ~uintptr_t(1)));
         };
         for (size_t i = 0; i < std::min(k_ahead, list.size()); ++i) look_ahead(i);
-        for (size_t k = 0; k < list.size(); ++k) {
-            const BucketEntry& e = list[k];
-            const bool occ_ahead = ahead_occluded[k & (k_ring - 1)];
-            if (k + k_ahead < list.size()) look_ahead(k + k_ahead);
-            // A grid this bucket has still to visit is alive (it is freed after this bucket).
-            if (k + 3 < list.size() && !ahead_occluded[(k + 3) & (k_ring - 1)]) {
-                const Leaf& next = *list[k + 3].leaf;
-                if (const ShadedGrid* g = next.ready.load(std::memory_order_acquire)) {
-                    __builtin_prefetch(g);
-                    __builtin_prefetch(next.ready_raster);
-                    __builtin_prefetch(next.ready_bands);
+        // The sorted list merged with the heap of the opened pieces' children: a child's key is
+        // after its piece's (its depth is not nearer than the piece's padded depth), so the
+        // entries come out in the order of the list of every leaf, which the pipeline that
+        // splits everything sorts, and a culled piece's leaves would all have been culled.
+        std::vector<BucketEntry>& heap = scratch.heap;
+        heap.clear();
+        auto farther = [](const BucketEntry& a, const BucketEntry& c) { return nearer(c, a); };
+        size_t k = 0;
+        for (;;) {
+            BucketEntry e;
+            bool occ_ahead = false;
+            if (k < list.size() && (heap.empty() || nearer(list[k], heap.front()))) {
+                e = list[k];
+                occ_ahead = ahead_occluded[k & (k_ring - 1)];
+                if (k + k_ahead < list.size()) look_ahead(k + k_ahead);
+                // A grid this bucket has still to visit is alive (it is freed after this bucket).
+                if (k + 3 < list.size() && !ahead_occluded[(k + 3) & (k_ring - 1)] &&
+                    !list[k + 3].is_piece()) {
+                    const Leaf& next = *list[k + 3].leaf();
+                    if (const ShadedGrid* g = next.ready.load(std::memory_order_acquire)) {
+                        __builtin_prefetch(g);
+                        __builtin_prefetch(next.ready_raster);
+                        __builtin_prefetch(next.ready_bands);
+                    }
                 }
+                ++k;
+            } else if (!heap.empty()) {
+                std::pop_heap(heap.begin(), heap.end(), farther);
+                e = heap.back();
+                heap.pop_back();
+            } else {
+                break;
             }
             if (occ_ahead || hider.occluded(e.raster, e.zmin)) {
-                ++culled;
+                ++(e.is_piece() ? culled_pieces : culled);
                 continue;
             }
-            Leaf& leaf = *e.leaf;
+            if (e.is_piece()) {
+                // Visible: split once (whichever bucket asks first), and take the children that
+                // this bucket's list of every leaf would hold.
+                PieceNode& node = *e.node();
+                open_once(node, [&] {
+                    const Clock::time_point open_start = Clock::now();
+                    child_bytes += static_cast<int64_t>(
+                        collector.open(node, e, by, locals.local()));
+                    ++opened;
+                    const Clock::duration took = Clock::now() - open_start;
+                    s_time_open.add(
+                        std::chrono::duration_cast<std::chrono::nanoseconds>(took).count());
+                    diced_in_loop += took;
+                });
+                for (uint32_t c = 0; c < node.child_count; ++c) {
+                    const OpenChild& child = node.children[c];
+                    const BucketEntry& ce = child.entry;
+                    if (child.first_band <= by && by <= ce.last_band && ce.first_column <= bx &&
+                        bx <= ce.last_column) {
+                        heap.push_back(ce);
+                        std::push_heap(heap.begin(), heap.end(), farther);
+                    }
+                }
+                continue;
+            }
+            Leaf& leaf = *e.leaf();
             dice_once(leaf, [&] {
                 const Clock::time_point dice_start = Clock::now();
                 // One grid per thread, reused, so dicing only resizes its arrays (a fresh one if
@@ -326,6 +392,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                             Clock::now() - loop_start - diced_in_loop)
                             .count());
         s_culled_occlusion.add(culled);
+        s_culled_pieces.add(culled_pieces);
         {
             // time/hide less the lighting resolve asks for (time/shading has it).
             Clock::duration lighting{};
@@ -363,14 +430,45 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         if (settings.progress) settings.progress(done, nbuckets);
     };
 
-    // The leaves live in their splitting thread's blocks for their last band.
-    tbb::enumerable_thread_specific<SplitOutput> locals;
     int64_t leaf_count = 0, waiting = static_cast<int64_t>(pending[0].size()), peak_pieces = 0;
-    int64_t peak_entries = 0, reaching = 0, peak_split_bytes = 0;
+    int64_t peak_entries = 0, reaching = 0, peak_split_bytes = 0, nodes_made = 0, outside = 0;
+    // What the threads made (split stage and buckets), added up and reset.
+    auto gather_counts = [&] {
+        for (SplitOutput& l : locals) {
+            leaf_count += l.made;
+            reaching += l.reaching;
+            nodes_made += l.nodes_made;
+            outside += l.outside;
+            l.made = l.reaching = l.nodes_made = l.outside = 0;
+        }
+    };
+    // The split stage's records now, with `list_entries` bucket-list indices.
+    auto split_bytes = [&](int64_t list_entries) {
+        size_t leaf_blocks = 0, node_blocks = 0;
+        for (const SplitOutput& l : locals) {
+            for (const LeafBlocks& b : l.blocks) leaf_blocks += b.block_count();
+            for (const RecordBlocks<PieceNode>& b : l.nodes) node_blocks += b.block_count();
+        }
+        return static_cast<int64_t>(leaf_blocks * LeafBlocks::k_block * sizeof(Leaf) +
+                                    node_blocks * LeafBlocks::k_block * sizeof(PieceNode) +
+                                    active.capacity() * sizeof(BucketEntry) +
+                                    size_t(list_entries) * sizeof(uint32_t)) +
+               waiting * static_cast<int64_t>(sizeof(Piece)) +
+               pending_entry_count * static_cast<int64_t>(sizeof(BucketEntry)) + child_bytes.load();
+    };
     for (int band = 0; band < nby; ++band) {
+        int64_t band_entries = 0;  // the band's bucket-list indices
         // 1. Split what starts in this band down to diceable leaves; the rest waits.
         {
             const stats::ScopedTimer timer(s_time_split);
+            // Children of pieces opened in earlier bands that start here.
+            {
+                std::vector<BucketEntry> carried = std::move(pending_entries[size_t(band)]);
+                pending_entry_count -= static_cast<int64_t>(carried.size());
+                if (const size_t need = active.size() + carried.size(); need > active.capacity())
+                    active.reserve(need + need / 4);
+                active.insert(active.end(), carried.begin(), carried.end());
+            }
             std::vector<Piece> todo = std::move(pending[band]);
             waiting -= static_cast<int64_t>(todo.size());
             // Large pieces hand their children to other threads (the feeder), so one big piece
@@ -390,13 +488,11 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 outs.push_back(&l);
                 offsets.push_back(active.size() + made);
                 made += l.leaves.size();
-                leaf_count += l.made;
-                l.made = 0;
                 for (auto& [b, piece] : l.later) pending[size_t(b)].push_back(std::move(piece));
                 waiting += static_cast<int64_t>(l.later.size());
                 l.later.clear();
             }
-            reaching += static_cast<int64_t>(made);
+            gather_counts();
             TRESS_CHECK(active.size() + made <= size_t(UINT32_MAX));  // bucket lists index it
             // Grown by a quarter, not doubled: it is one of the largest records of a band.
             if (const size_t need = active.size() + made; need > active.capacity())
@@ -410,7 +506,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                     std::vector<BucketEntry>().swap(l.leaves);
                 });
             });
-            peak_pieces = std::max(peak_pieces, waiting + static_cast<int64_t>(active.size()));
+            peak_pieces = std::max(peak_pieces, waiting + pending_entry_count +
+                                                    static_cast<int64_t>(active.size()));
             // 2. The leaves over each bucket of the band, with what sorting and culling read.
             // One contiguous share of the leaves per thread; each part is sized exactly before
             // it is filled (no growth by doubling: these lists are a large part of the memory).
@@ -438,15 +535,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 }, tbb::simple_partitioner());
             });
             peak_entries = std::max(peak_entries, entries.load());
-            size_t leaf_blocks = 0;
-            for (const SplitOutput& l : locals)
-                for (const LeafBlocks& b : l.blocks) leaf_blocks += b.block_count();
-            peak_split_bytes = std::max(
-                peak_split_bytes,
-                static_cast<int64_t>(leaf_blocks * LeafBlocks::k_block * sizeof(Leaf) +
-                                     active.capacity() * sizeof(BucketEntry) +
-                                     size_t(entries.load()) * sizeof(uint32_t)) +
-                    waiting * static_cast<int64_t>(sizeof(Piece)));
+            band_entries = entries.load();
+            peak_split_bytes = std::max(peak_split_bytes, split_bytes(band_entries));
         }
         // 3. Render the band's buckets in parallel.
         {
@@ -461,8 +551,26 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                 }, tbb::simple_partitioner());
             });
         }
-        // 4. Leaves that end in this band are done.
-        std::erase_if(active, [&](const BucketEntry& a) { return a.last_band <= band; });
+        // What the buckets made opening pieces, counted with the band's lists (which they freed
+        // as they went: an upper bound of the band's peak).
+        gather_counts();
+        peak_split_bytes = std::max(peak_split_bytes, split_bytes(band_entries));
+        // 4. Leaves and pieces that end in this band are done; the children of the pieces opened
+        // in it replace them in the later bands (in `active`, or waiting for their first band).
+        child_bytes -= hand_on_children(active, pending_entries, band, pending_entry_count);
+        peak_pieces = std::max(peak_pieces, waiting + pending_entry_count +
+                                                static_cast<int64_t>(active.size()));
+        // Opened pieces that end in this band still hold their children (none reach a later
+        // band): freed with their blocks.
+        {
+            std::vector<std::unique_ptr<PieceNode[]>> done;
+            for (SplitOutput& l : locals)
+                if (!l.nodes.empty()) l.nodes[size_t(band)].take(done);
+            for (auto& block : done)
+                for (size_t j = 0; j < LeafBlocks::k_block; ++j)
+                    child_bytes -=
+                        static_cast<int64_t>(block[j].child_count * sizeof(OpenChild));
+        }
         // Freeing them touches every leaf (cold): in parallel, block by block (with the grids
         // no bucket handed back: diced after their last column's bucket had passed them).
         {
@@ -478,6 +586,10 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         }
     }
     s_never_diced.add(reaching - diced.load());
+    s_nodes.add(nodes_made);
+    s_opened.add(opened.load());
+    s_never_opened.add(nodes_made - opened.load());
+    s_outside.add(outside);
     s_leaves.add(leaf_count);
     s_peak_pieces.add(peak_pieces);
     s_peak_entries.add(peak_entries);

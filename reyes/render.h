@@ -4,10 +4,13 @@
 //     parallel), keeping for each leaf its raster bound, nearest depth and dice rate; a piece
 //     whose bound starts in a later band waits there unsplit, so memory holds the leaves reaching
 //     the current band, not the frame's;
-//  2. render the band's buckets in parallel (TBB). A bucket takes the leaves over its sample
-//     region nearest first, skips those behind its opaque samples (occlusion culling), and samples
-//     the shaded grid of the others. A leaf is diced and shaded once, by the first bucket that
-//     needs it, and its grid is freed when the last bucket it overlaps is done with it;
+//  2. render the band's buckets in parallel (TBB). A bucket takes the leaves and unsplit curve
+//     pieces over its sample region nearest first, skips those behind its opaque samples
+//     (occlusion culling: a hidden piece is culled without being split), opens a visible piece
+//     (splits it once, whichever bucket asks first, its children shared by the buckets and bands
+//     that reach them) and samples the shaded grid of the visible leaves. A leaf is diced and
+//     shaded once, by the first bucket that needs it, and its grid is freed when the last bucket
+//     it overlaps is done with it;
 //  3. filter each bucket's samples into its own pixels.
 // Shading is deferred: a lit grid is lit at the resolve of the buckets whose visible samples need
 // it, in fixed chunks of rows, each once (reyes/shade.h), and a bucket releases the grids it
@@ -32,6 +35,11 @@ struct RenderSettings {
     bool defer_lighting = true;
     /// Rows of vertices per lighting chunk (0: ShadeContext's default); the image is the same.
     int lighting_chunk_rows = 0;
+    /// Curve pieces whose sample regions cover at most this many buckets wait unsplit in the
+    /// bucket lists and are split only where a bucket finds them visible (0: every piece is
+    /// split down to leaves before the buckets, the pipeline before; the image is the same).
+    int defer_piece_buckets = k_default_defer_piece_buckets;
+    static constexpr int k_default_defer_piece_buckets = 32;
 };
 
 /// Renders the scene's camera view; the image has R, G, B, A and the scene's AOV channels, the

@@ -5,6 +5,11 @@
 // straddle the eye plane) down to leaves, and leaves each leaf's BucketEntry for the bucket lists;
 // a leaf is diced and shaded once, by the first bucket that needs its grid (dice_once), and its
 // storage lives in LeafBlocks freed with the band. reyes/render.cpp drives the bands and buckets.
+// Pieces whose children's bounds nest inside their own (curves: a Bezier piece's controls are
+// convex combinations of its parent's, Lane & Riesenfeld 1980) wait in the bucket lists unsplit
+// as PieceNodes (production REYES, Apodaca & Gritz 2000 ch. 6): a bucket culls such a piece
+// whole when its bound is occluded, and the first bucket that finds it visible opens it (splits
+// it once, open_once) into children shared by every bucket and later band that reaches them.
 // Pieces that can describe themselves by value (PieceRef, reyes/primitive.h) cost no heap
 // primitive while they wait. A leaf in flight costs an 80-byte Leaf, a 48-byte BucketEntry in the
 // band's list and 4 bytes per bucket column in the bucket lists (docs/design.md "Memory").
@@ -104,7 +109,11 @@ static_assert(sizeof(PieceHandle) == sizeof(PieceRef));
 struct Piece {
     PieceHandle primitive;
     uint8_t depth = 0, eye_splits = 0;
+    /// Opening a piece in the buckets: the band the split-everything pipeline would split it in
+    /// (the latest first band of it and its parents), from which its leaves are listed.
+    int32_t band = 0;
 };
+static_assert(sizeof(Piece) == 48);
 static_assert(k_max_split_depth < 256);
 
 /// A diceable leaf in flight: from the band of buckets where its bound starts to the band where
@@ -160,19 +169,21 @@ void dice_once(Leaf& leaf, F&& dice) {
     }
 }
 
-/// Leaves in blocks, for the leaves that end in one band: made and freed together, so a leaf
-/// costs no allocation of its own (leaves hold atomics and never move). Not thread-safe.
-class LeafBlocks {
+/// Records (leaves, piece nodes) in blocks, for the records that end in one band: made and freed
+/// together, so a record costs no allocation of its own (records hold atomics and never move).
+/// Not thread-safe.
+template <class T>
+class RecordBlocks {
 public:
-    Leaf& add() {
+    T& add() {
         if (m_used == k_block) {
-            m_blocks.push_back(std::make_unique<Leaf[]>(k_block));
+            m_blocks.push_back(std::make_unique<T[]>(k_block));
             m_used = 0;
         }
         return m_blocks.back()[m_used++];
     }
     /// Hands the blocks over (to be freed in parallel) and starts empty.
-    void take(std::vector<std::unique_ptr<Leaf[]>>& out) {
+    void take(std::vector<std::unique_ptr<T[]>>& out) {
         for (auto& b : m_blocks) out.push_back(std::move(b));
         m_blocks.clear();
         m_used = k_block;
@@ -184,15 +195,20 @@ public:
     static constexpr size_t k_block = 256;
 
 private:
-    std::vector<std::unique_ptr<Leaf[]>> m_blocks;
+    std::vector<std::unique_ptr<T[]>> m_blocks;
     size_t m_used = k_block;
 };
+using LeafBlocks = RecordBlocks<Leaf>;
 
-/// What a bucket needs to sort and cull a leaf without touching it; also the band loop's record
-/// of a leaf in flight (kept contiguous, so listing the leaves touches no leaf). 48 bytes.
+struct PieceNode;
+
+/// What a bucket needs to sort and cull a leaf or an unsplit piece without touching it; also the
+/// band loop's record of a leaf or piece in flight (kept contiguous, so listing them touches no
+/// record). 48 bytes. A piece's raster bound and depth are padded (piece_cull_raster(),
+/// piece_cull_depth()), so its children's lie inside them and sort after it.
 struct BucketEntry {
-    uint64_t order;  // the leaf primitive's stable id: depth ties break by it
-    Leaf* leaf;
+    uint64_t order;  // the primitive's stable id: depth ties break by it
+    uintptr_t item;  // the Leaf, or the PieceNode with the low bit set
     Bounds2f raster;
     float zmin;
     // The last band and bucket column the leaf reaches: the bucket there hands the leaf's grid
@@ -200,8 +216,87 @@ struct BucketEntry {
     // nothing but this entry). Its sample regions overlap columns first_column..last_column.
     int last_band, last_column;
     int first_column;
+
+    static uintptr_t of(Leaf* leaf) { return reinterpret_cast<uintptr_t>(leaf); }
+    static uintptr_t of(PieceNode* node) { return reinterpret_cast<uintptr_t>(node) | 1u; }
+    bool is_piece() const { return (item & 1u) != 0; }
+    Leaf* leaf() const { return reinterpret_cast<Leaf*>(item); }
+    PieceNode* node() const { return reinterpret_cast<PieceNode*>(item & ~uintptr_t(1)); }
 };
 static_assert(sizeof(BucketEntry) == 48);
+
+/// The order a bucket takes its entries in: nearest first, ties by order.
+inline bool nearer(const BucketEntry& a, const BucketEntry& c) {
+    return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
+}
+
+/// A child made by opening a piece: its entry, and the first band it is listed in (the band the
+/// split-everything pipeline would have made it in: its own first band, or its parent's if later).
+struct OpenChild {
+    BucketEntry entry;
+    int first_band;
+};
+
+/// The raster bound a piece entry is culled and listed by: its own grown by 1/64 pixel plus a
+/// relative 2^-16, which covers the rounding of its children's bounds (the split's de Casteljau
+/// steps and the projection), so that every child's bound lies inside it.
+inline Bounds2f piece_cull_raster(Bounds2f r) {
+    const float m = std::max(std::max(std::abs(r.min.x), std::abs(r.max.x)),
+                             std::max(std::abs(r.min.y), std::abs(r.max.y)));
+    r.pad(1.0f / 64.0f + m * (1.0f / 65536.0f));
+    return r;
+}
+/// The depth a piece entry is culled and sorted by (camera-space z): its nearest depth less a
+/// relative 2^-16 and a little more, strictly nearer than any child's.
+inline float piece_cull_depth(float zmin) {
+    return zmin - (std::abs(zmin) * (1.0f / 65536.0f) + 1e-30f);
+}
+
+/// An unsplit piece in the bucket lists, from the band where it is made to the last band its
+/// bound reaches. The first bucket that finds it visible opens it (open_once: splits it once);
+/// its children (leaves and pieces) are then shared by every bucket of the band that reaches the
+/// piece, and at the band's end replace it in the later bands' lists. 64 bytes.
+struct PieceNode {
+    PieceNode() = default;
+    PieceNode(const PieceNode&) = delete;
+    PieceNode& operator=(const PieceNode&) = delete;
+
+    std::atomic<int> open_state{0};  // 0 closed, 1 being opened, 2 open (`children` is final)
+    uint32_t child_count = 0;
+    std::unique_ptr<OpenChild[]> children;  // set when opened, released once handed on
+    Piece piece;
+};
+static_assert(sizeof(PieceNode) == 64);
+
+/// Runs `open` for the piece once, whichever bucket asks first; a bucket that finds another
+/// thread opening it waits until its children are there.
+template <class F>
+void open_once(PieceNode& node, F&& open) {
+    for (;;) {
+        int state = node.open_state.load(std::memory_order_acquire);
+        if (state == 2) return;
+        if (state == 0 &&
+            node.open_state.compare_exchange_strong(state, 1, std::memory_order_acquire)) {
+            try {
+                open();
+            } catch (...) {
+                node.open_state.store(0, std::memory_order_release);
+                throw;
+            }
+            node.open_state.store(2, std::memory_order_release);
+            return;
+        }
+        std::this_thread::yield();
+    }
+}
+
+/// At the end of band `band` (no bucket running): drops the entries of `active` that end in it
+/// and replaces each opened piece by its children (recursively through opened children), in
+/// `active`, or in `waiting[b]` for a child first listed in a later band b (counted in
+/// `waiting_count`). Releases the opened pieces' children arrays and returns their bytes.
+int64_t hand_on_children(std::vector<BucketEntry>& active,
+                         std::vector<std::vector<BucketEntry>>& waiting, int band,
+                         int64_t& waiting_count);
 
 /// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
 struct BandMap {
@@ -213,44 +308,70 @@ struct BandMap {
     int last(const Bounds2f& r) const { return band(r.max.y + pad_y); }
 };
 
-/// What one thread makes while splitting a band's pieces.
+/// What one thread makes while splitting a band's pieces (and, in the buckets, opening them).
 struct SplitOutput {
-    std::vector<BucketEntry> leaves;           // the new leaves that reach some bucket
+    std::vector<BucketEntry> leaves;           // the new leaves and pieces that reach some bucket
     std::vector<LeafBlocks> blocks;            // the leaves themselves, by their last band
+    std::vector<RecordBlocks<PieceNode>> nodes;  // the unsplit pieces, by their last band
     std::vector<std::pair<int, Piece>> later;  // pieces that start in a later band
     int64_t made = 0;                          // leaves made (also those reaching no bucket)
-    int last = -1;                             // the last band of the leaves moved to `active`
-    // Scratch, reused by every collect() on the thread.
+    int64_t reaching = 0;                      // leaves made that reach some bucket
+    int64_t nodes_made = 0;                    // pieces deferred to the bucket lists
+    int64_t outside = 0;  // children whose bound is not inside their piece's (must stay 0)
+    // Scratch, reused by every collect() and open() on the thread.
     std::vector<Piece> stack;
     std::vector<std::unique_ptr<Primitive>> children;
+    std::vector<OpenChild> opened;
 };
 
 /// Splits pieces down to the diceable leaves that reach the current band; pieces that start in
 /// a later band wait there unsplit, so only the geometry near the buckets in flight is split.
 class LeafCollector {
 public:
-    /// `columns` gives the bucket columns a raster bound's sample regions overlap.
+    /// `columns` gives the bucket columns a raster bound's sample regions overlap. Pieces whose
+    /// children nest in their bound and whose sample regions cover at most `defer_buckets`
+    /// buckets wait unsplit in the bucket lists (0: none; every piece is split down to leaves).
     LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region, BandMap bands,
-                  std::function<Vec2i(const Bounds2f&)> columns)
+                  std::function<Vec2i(const Bounds2f&)> columns, int defer_buckets = 0)
         : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands),
-          m_columns(std::move(columns)) {}
+          m_columns(std::move(columns)), m_defer_buckets(defer_buckets) {}
 
     /// Pieces split fewer times than this give their children to `feeder` (other threads).
     static constexpr int k_feed_depth = 12;
 
-    /// Splits `root` (band `band`), appending the leaves to `out.leaves` (their reference counts
-    /// not set yet) and the pieces that start in a later band to `out.later` with that band.
+    /// Splits `root` (band `band`), appending the entries of its leaves and of the pieces that
+    /// wait unsplit in the bucket lists to `out.leaves`, and the pieces that start in a later
+    /// band to `out.later` with that band.
     void collect(Piece root, int band, SplitOutput& out, tbb::feeder<Piece>* feeder) const;
 
+    /// Opens a piece in band `band` (from a bucket: the caller runs it through open_once()):
+    /// splits it once and sets its children, each a leaf (made in `out`'s blocks) or a piece
+    /// waiting unsplit, with the first band it is listed in. Returns the children's bytes.
+    /// `entry` is the piece's own entry: a child whose bound is not inside it is counted in
+    /// `out.outside` (culling the piece would then not be exact).
+    size_t open(PieceNode& node, const BucketEntry& entry, int band, SplitOutput& out) const;
+
+    /// True when the piece may wait unsplit in the bucket lists (its children's bounds nest in
+    /// its own; curve pieces) and its sample regions cover few enough buckets.
+    bool defers(const Primitive& p, const Bounds2f& raster) const;
+
 private:
+    // Splits out.stack's pieces in band `band`; `dest` gets the leaf entries, and, when
+    // `opening`, every piece becomes an entry there (none waits in `out.later`).
+    // `parent` is the entry of the piece being opened (null in collect()).
+    void split_stack(int band, const BucketEntry* parent, SplitOutput& out,
+                     tbb::feeder<Piece>* feeder) const;
     void add_leaf(Piece piece, Vec2i rate, const Bounds2f& r, float zmin, uint64_t order,
-                  int band, SplitOutput& out) const;
+                  int band, const BucketEntry* parent, SplitOutput& out) const;
+    void add_node(Piece piece, const Bounds2f& r, float zmin, uint64_t order, int band,
+                  const BucketEntry* parent, SplitOutput& out) const;
 
     const Scene& m_scene;
     const DiceContext& m_ctx;
     Bounds2f m_region;
     BandMap m_bands;
     std::function<Vec2i(const Bounds2f&)> m_columns;
+    int m_defer_buckets;
 };
 
 }  // namespace tress

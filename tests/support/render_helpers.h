@@ -8,19 +8,32 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <string>
 
 namespace tress::test {
 
-inline Image render_rib(const std::string& rib, int threads = 1, SceneOverrides overrides = {}) {
+/// Renders the RIB with the given settings (the scene loaded with `overrides`).
+inline Image render_rib_with(const std::string& rib, const RenderSettings& settings,
+                             SceneOverrides overrides = {}) {
     Diagnostics diag;
     diag.set_print(false);
     Scene scene;
     const bool ok = load_scene_string(rib, "test.rib", overrides, diag, scene);
     EXPECT_TRUE(ok) << (diag.all().empty() ? std::string("?") : diag.all().front().str());
+    return render(scene, settings);
+}
+
+inline Image render_rib(const std::string& rib, int threads = 1, SceneOverrides overrides = {}) {
     RenderSettings settings;
     settings.threads = threads;
-    return render(scene, settings);
+    return render_rib_with(rib, settings, overrides);
+}
+
+/// True when the two images have the same size, channels and bits.
+inline bool identical(const Image& a, const Image& b) {
+    return a.width == b.width && a.height == b.height && a.pixels.size() == b.pixels.size() &&
+           std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)) == 0;
 }
 
 /// Sum over pixels of channel c (e.g. alpha = coverage in pixels).

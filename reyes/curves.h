@@ -40,6 +40,7 @@ public:
     std::optional<Vec2i> dice_rate(const DiceContext&) const override { return std::nullopt; }
     void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
     void dice(const DiceContext&, Vec2i, Grid&) const override {}
+    bool children_nest() const override { return true; }
     void add_occluders(OccluderSet& set) const override;
     bool compact(PieceRef& ref) const override;
     const Primitive& expand(const PieceRef& ref, PieceStorage& storage) const override;
@@ -65,6 +66,7 @@ class CurveSpan : public Primitive {
     std::optional<Vec2i> dice_rate(const DiceContext&) const override { return std::nullopt; }
     void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
     void dice(const DiceContext&, Vec2i, Grid&) const override {}
+    bool children_nest() const override { return true; }
     bool compact(PieceRef& ref) const override;
 
   private:
@@ -85,6 +87,7 @@ public:
     std::optional<Vec2i> dice_rate(const DiceContext& ctx) const override;
     void split(const DiceContext& ctx, std::vector<std::unique_ptr<Primitive>>& out) const override;
     void dice(const DiceContext& ctx, Vec2i rate, Grid& grid) const override;
+    bool children_nest() const override { return true; }
     bool compact(PieceRef& ref) const override;
 
     /// Control values of the sub-segment [t0, t1] (4 x stride floats).

@@ -103,6 +103,13 @@ public:
     /// (implemented in reyes/occluders.cpp). The default adds nothing.
     virtual void add_occluders(OccluderSet& set) const { (void)set; }
 
+    /// True when every child split() makes has a bound() inside this primitive's, up to float
+    /// rounding (reyes/split.h piece_cull_raster / piece_cull_depth pad for it), so a bucket may
+    /// cull the primitive unsplit wherever it is hidden (curve pieces: their bounds are the boxes
+    /// of their Bezier controls, and a child's controls are convex combinations of its parent's).
+    /// False (the default) for kinds whose piece bounds may be looser than their parent's.
+    virtual bool children_nest() const { return false; }
+
     /// Describes this piece by value when its root can rebuild it (curve pieces can); false (the
     /// default) when it must stay a Primitive of its own.
     virtual bool compact(PieceRef& ref) const {

@@ -602,6 +602,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     // back, so that what the caller does next (writing the image) does not stack on them.
     {
         const stats::ScopedTimer timer(s_time_release);
+        grid_pool.clear();
         malloc_trim(0);
     }
     return image;

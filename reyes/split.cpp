@@ -1,9 +1,6 @@
 #include "reyes/split.h"
 
-#include "reyes/curves.h"
 #include "reyes/util/stats.h"
-
-#include <typeinfo>
 
 namespace tress {
 
@@ -19,14 +16,9 @@ bool inside(const Bounds2f& a, const Bounds2f& b) {
 
 bool LeafCollector::defers(const Primitive& p, const Bounds2f& raster) const {
     if (m_defer_buckets <= 0) return false;
-    // The curve pieces' bounds are the boxes of their Bezier controls (and widths) padded by
-    // half the largest width, each computed from the stored controls of its own parameter
-    // range: a child's controls are convex combinations of its parent's (de Casteljau), so its
-    // box lies inside the parent's up to the rounding piece_cull_raster() covers. Other kinds
-    // are not known to nest (a quadric's or patch's piece bound may be looser than its parent's).
-    const std::type_info& t = typeid(p);
-    if (t != typeid(CurvesPrimitive) && t != typeid(CurveSpan) && t != typeid(CurveSegment))
-        return false;
+    // Only kinds whose children nest inside their bound may be culled unsplit
+    // (Primitive::children_nest: curve pieces).
+    if (!p.children_nest()) return false;
     const Bounds2f r = piece_cull_raster(raster);
     const Vec2i cols = m_columns(r);
     const int64_t n = int64_t(std::max(0, cols.y - cols.x + 1)) *

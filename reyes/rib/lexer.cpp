@@ -72,14 +72,43 @@ Lexer::Lexer(std::string_view data, std::shared_ptr<const std::string> file)
       m_line_start(data.data()),
       m_file(std::move(file)) {}
 
-size_t Lexer::bytes_before_bracket() const {
+Lexer::Lexer(ByteStream& source, std::shared_ptr<const std::string> file, size_t window)
+    : m_window(std::make_unique<ByteWindow>(source, window)),
+      m_begin(m_window->begin()),
+      m_p(m_begin),
+      m_end(m_begin),
+      m_line_start(m_begin),
+      m_file(std::move(file)) {}
+
+bool Lexer::refill(const char* keep) {
+    if (!m_window) return false;
+    // Pointers become offsets from `keep`, which moves to the window's front. A line that began
+    // before it keeps its columns in the bias.
+    if (m_line_start < keep) {
+        m_column_bias += static_cast<int>(keep - m_line_start);
+        m_line_start = keep;
+    }
+    const size_t p = static_cast<size_t>(m_p - keep);
+    const size_t line_start = static_cast<size_t>(m_line_start - keep);
+    const bool more = m_window->refill(keep);
+    m_begin = m_window->begin();
+    m_end = m_window->end();
+    m_p = m_begin + p;
+    m_line_start = m_begin + line_start;
+    m_bracket = nullptr;
+    return more;
+}
+
+size_t Lexer::bytes_before_bracket(bool* exact) const {
     // The last search stays valid while we are between where it started and what it found:
     // there is no ']' in between.
     if (!m_bracket || m_p < m_bracket_from || m_p > m_bracket) {
         const void* hit = std::memchr(m_p, ']', static_cast<size_t>(m_end - m_p));
         m_bracket_from = m_p;
         m_bracket = hit ? static_cast<const char*>(hit) : m_end;
+        m_bracket_exact = hit || !m_window || m_window->at_end();
     }
+    if (exact) *exact = m_bracket_exact;
     return static_cast<size_t>(m_bracket - m_p);
 }
 
@@ -95,20 +124,51 @@ void Lexer::error(int line, int column, std::string message) {
     m_token.column = column;
 }
 
-void Lexer::skip_space_and_comments() {
-    while (m_p < m_end) {
-        const char c = *m_p;
-        if (c == '\n') {
-            ++m_line;
-            m_line_start = ++m_p;
-        } else if (k_classes[static_cast<unsigned char>(c)] == k_space) {
-            ++m_p;
-        } else if (c == '#') {
-            // Comments and ## structure comments run to the end of the line.
+// Both are on the path of every token: inlined into next().
+[[gnu::always_inline]] inline void Lexer::skip_space_and_comments() {
+    for (;;) {
+        if (m_in_comment) {
             while (m_p < m_end && *m_p != '\n') ++m_p;
-        } else {
+            m_in_comment = m_p == m_end;
+        }
+        while (m_p < m_end) {
+            const char c = *m_p;
+            if (c == '\n') {
+                new_line(++m_p);
+            } else if (k_classes[static_cast<unsigned char>(c)] == k_space) {
+                ++m_p;
+            } else if (c == '#') {
+                // Comments and ## structure comments run to the end of the line.
+                while (m_p < m_end && *m_p != '\n') ++m_p;
+                m_in_comment = m_p == m_end;
+            } else {
+                return;
+            }
+        }
+        // Nothing here is a token: the window may drop all of it.
+        if (!refill(m_p)) {
+            m_in_comment = false;
             return;
         }
+    }
+}
+
+[[gnu::always_inline]] inline void Lexer::lex_ascii(char c) {
+    if ((c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.') {
+        lex_number();
+    } else if (c == '"') {
+        lex_string();
+    } else if (c == '[') {
+        m_token.type = TokenType::array_begin;
+        ++m_p;
+    } else if (c == ']') {
+        m_token.type = TokenType::array_end;
+        ++m_p;
+    } else {
+        const char* start = m_p;
+        while (m_p < m_end && !ends_word(*m_p)) ++m_p;
+        m_token.type = TokenType::name;
+        m_token.text = std::string_view(start, static_cast<size_t>(m_p - start));
     }
 }
 
@@ -119,27 +179,26 @@ const Token& Lexer::next() {
         m_token.line = m_line;
         m_token.column = column_of(m_p);
         if (m_p >= m_end) return m_token;
+        const char* const start = m_p;
+        const int line = m_line;
+        const char* const line_start = m_line_start;
+        const int bias = m_column_bias;
         const char c = *m_p;
         if (static_cast<unsigned char>(c) >= 0x80) {
             lex_binary();
-            if (m_token.type == TokenType::end) continue;  // a definition, no token
-            return m_token;
-        }
-        if ((c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.') {
-            lex_number();
-        } else if (c == '"') {
-            lex_string();
-        } else if (c == '[') {
-            m_token.type = TokenType::array_begin;
-            ++m_p;
-        } else if (c == ']') {
-            m_token.type = TokenType::array_end;
-            ++m_p;
+            // A definition (no token; its string was read by a nested next()) or an end marker.
+            if (m_token.type == TokenType::end) continue;
         } else {
-            const char* start = m_p;
-            while (m_p < m_end && !ends_word(*m_p)) ++m_p;
-            m_token.type = TokenType::name;
-            m_token.text = std::string_view(start, static_cast<size_t>(m_p - start));
+            lex_ascii(c);
+        }
+        // A token that reaches the window's end may be cut off: read on and lex it again.
+        if (m_p == m_end && m_window && !m_window->at_end()) {
+            m_p = start;
+            m_line = line;
+            m_line_start = line_start;
+            m_column_bias = bias;
+            refill(start);
+            continue;
         }
         return m_token;
     }
@@ -264,10 +323,7 @@ void Lexer::lex_string() {
     const char* start = ++m_p;
     // Fast path: no escapes, the contents are a view into the buffer.
     while (m_p < m_end && *m_p != '"' && *m_p != '\\') {
-        if (*m_p == '\n') {
-            ++m_line;
-            m_line_start = m_p + 1;
-        }
+        if (*m_p == '\n') new_line(m_p + 1);
         ++m_p;
     }
     if (m_p < m_end && *m_p == '"') {
@@ -279,10 +335,7 @@ void Lexer::lex_string() {
     m_scratch.assign(start, m_p);
     while (m_p < m_end && *m_p != '"') {
         char c = *m_p++;
-        if (c == '\n') {
-            ++m_line;
-            m_line_start = m_p;
-        }
+        if (c == '\n') new_line(m_p);
         if (c != '\\' || m_p >= m_end) {
             m_scratch += c;
             continue;
@@ -316,12 +369,10 @@ void Lexer::lex_string() {
                 break;
             case '\r':
                 if (m_p < m_end && *m_p == '\n') ++m_p;
-                ++m_line;
-                m_line_start = m_p;
+                new_line(m_p);
                 break;
             case '\n':
-                ++m_line;
-                m_line_start = m_p;
+                new_line(m_p);
                 break;
             default:
                 if (e >= '0' && e <= '7') {

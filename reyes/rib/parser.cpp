@@ -158,10 +158,13 @@ bool Parser::read_array(Values& out) {
     bool numbers = false;
     bool strings = false;
     // After the first values, room for the rest at the bytes per value seen so far (and an
-    // eighth more), so a large array is written once instead of copied as it grows.
+    // eighth more), so a large array is written once instead of copied as it grows. The lexer
+    // sees only its window: while the ']' is beyond it, the estimate is a lower bound, so it is
+    // made again whenever the room runs out, at least doubling it (a bounded number of copies;
+    // with the ']' in sight, at least half as much again).
     constexpr size_t k_sample = 64;
     const size_t start = m_lexer.offset();
-    size_t sampled = 0;
+    bool sampled = false;
     advance();
     for (;;) {
         const Token& t = token();
@@ -181,11 +184,18 @@ bool Parser::read_array(Values& out) {
                 } else {
                     out.add(t.floats, t.float_count);
                 }
-                if (sampled == 0 && out.floats.size() >= k_sample) {
-                    sampled = out.floats.size();
+                if (out.floats.size() >= k_sample &&
+                    (!sampled || out.floats.size() == out.floats.capacity())) {
+                    const bool sampled_once = sampled;
+                    sampled = true;
+                    const size_t n = out.floats.size();
                     const size_t used = m_lexer.offset() - start;
-                    const size_t rest = m_lexer.bytes_before_bracket();
-                    out.reserve(rest / std::max<size_t>(used / sampled, 1) * 9 / 8 + 16);
+                    bool exact = false;
+                    const size_t rest = m_lexer.bytes_before_bracket(&exact);
+                    size_t more = rest / std::max<size_t>(used / n, 1) * 9 / 8 + 16;
+                    // Growth by a fixed factor at least, whatever the estimate.
+                    if (sampled_once) more = std::max(more, exact ? n / 2 : n);
+                    out.reserve(more);
                 }
                 break;
             case TokenType::string:

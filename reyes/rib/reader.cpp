@@ -50,35 +50,46 @@ std::string Reader::resolve_path(const std::string& name, const SourceLoc& from,
 
 bool Reader::read_path(const std::string& path, const SourceLoc& from, std::string_view request,
                        RequestHandler& handler, int depth) {
-    ByteBuffer bytes;
+    ByteStream stream;
     std::string why;
-    if (!read_file_bytes(path, bytes, why)) {
+    if (!stream.open(path, why)) {
         m_diagnostics.error(from, request, fmt::format("cannot read \"{}\": {}", path, why));
         return false;
     }
     const std::string canonical = canonical_name(path);
     m_open.push_back(canonical);
-    read_bytes(bytes.view(), path, handler, depth);
+    read_stream(stream, path, handler, depth);
     m_open.pop_back();
     return true;
 }
 
 void Reader::read_bytes(std::string_view bytes, const std::string& name, RequestHandler& handler,
                         int depth) {
-    auto file = std::make_shared<const std::string>(name);
-    ByteBuffer inflated;
-    std::string gzip_error;
-    InflateStatus status = InflateStatus::ok;
-    if (is_gzip(bytes)) {
-        status = gunzip(bytes, inflated, gzip_error);
-        bytes = inflated.view();
+    if (m_stream_strings || is_gzip(bytes)) {
+        ByteStream stream;
+        stream.open_memory(bytes, m_max_read);
+        read_stream(stream, name, handler, depth);
+        return;
     }
+    Lexer lexer(bytes, std::make_shared<const std::string>(name));
+    read_tokens(lexer, nullptr, handler, depth);
+}
+
+void Reader::read_stream(ByteStream& stream, const std::string& name, RequestHandler& handler,
+                         int depth) {
+    Lexer lexer(stream, std::make_shared<const std::string>(name),
+                m_window ? m_window : ByteWindow::k_default_size);
+    read_tokens(lexer, &stream, handler, depth);
+}
+
+void Reader::read_tokens(Lexer& lexer, const ByteStream* stream, RequestHandler& handler,
+                         int depth) {
     const bool was_recording = m_recording != nullptr;
-    Lexer lexer(bytes, file);
     Parser parser(lexer, m_declarations, m_diagnostics);
     Request request;
     while (parser.next(request)) dispatch(request, handler, depth);
-    if (status != InflateStatus::ok) m_diagnostics.error(lexer.here(), {}, gzip_error);
+    // A gzip or read error stops the bytes; what came before them has been read.
+    if (stream && stream->failed()) m_diagnostics.error(lexer.here(), {}, stream->error());
     if (m_recording && !was_recording) {
         m_diagnostics.error(
             m_recording_loc, "ArchiveBegin",

@@ -1,5 +1,6 @@
-// The RIB reader: the front door of the RIB layer. It loads a file (ASCII, binary or gzip, told
-// apart by content), parses it into Requests and hands each well-formed one to a RequestHandler.
+// The RIB reader: the front door of the RIB layer. It streams a file (ASCII, binary or gzip, told
+// apart by content) through the lexer's bounded window, so a load never holds the whole file,
+// parses it into Requests and hands each well-formed one to a RequestHandler as it comes.
 // The reader itself carries out the requests that are about reading rather than rendering:
 // ReadArchive (expanded in place, relative to the including file, then through the searchpath,
 // with a nesting limit and cycle detection), inline archives (ArchiveBegin/ArchiveEnd, recorded
@@ -9,6 +10,7 @@
 // Not thread-safe: one Reader per scene load.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -21,6 +23,9 @@
 #include "reyes/util/diagnostics.h"
 
 namespace tress::rib {
+
+class ByteStream;
+class Lexer;
 
 class Reader {
   public:
@@ -40,6 +45,14 @@ class Reader {
     std::string resolve_path(const std::string& name, const SourceLoc& from,
                              std::string_view kind) const;
 
+    /// Streams every input through a lexer window of `bytes` (0: ByteWindow::k_default_size),
+    /// with reads of at most `max_read` bytes from memory; set for tests, which then see
+    /// read_string() streamed too (it lexes its text in place otherwise).
+    void set_window(size_t bytes, size_t max_read = SIZE_MAX) {
+        m_window = bytes;
+        m_max_read = max_read;
+        m_stream_strings = true;
+    }
     /// Deepest ReadArchive nesting accepted (default 32).
     void set_max_archive_depth(int depth) { m_max_depth = depth; }
     const DeclarationTable& declarations() const { return m_declarations; }
@@ -52,6 +65,9 @@ class Reader {
                    RequestHandler& handler, int depth);
     void read_bytes(std::string_view bytes, const std::string& name, RequestHandler& handler,
                     int depth);
+    void read_stream(ByteStream& stream, const std::string& name, RequestHandler& handler,
+                     int depth);
+    void read_tokens(Lexer& lexer, const ByteStream* stream, RequestHandler& handler, int depth);
     void dispatch(const Request& request, RequestHandler& handler, int depth);
     void read_archive(const Request& request, RequestHandler& handler, int depth);
     bool declare(const Request& request);  // false (reported) for a bad declaration
@@ -60,6 +76,9 @@ class Reader {
     DeclarationTable m_declarations;
     SearchPaths m_paths;
     int m_max_depth = 32;
+    size_t m_window = 0;  // 0: the default window
+    size_t m_max_read = SIZE_MAX;
+    bool m_stream_strings = false;
     std::vector<std::string> m_open;  // canonical paths and inline archive names being read
     std::map<std::string, std::shared_ptr<const Archive>> m_archives;
     // Inline archive being recorded.

@@ -71,9 +71,16 @@ struct Integrator::Work {
     std::vector<MisAllocation> splits;  // by position in the batch's light list
     std::vector<Vec2f> light_u;             // one vertex's light-sample numbers (sample_n)
     std::vector<LightSample> light_samples;  // and its samples
-    // One vertex's roulette chain: (direction key, pending index) of its samples below the
-    // threshold, in chain order, their probabilities and the selection.
-    std::vector<std::pair<uint32_t, uint32_t>> chain;
+    // One vertex's roulette chain: its samples below the threshold, in chain order, their
+    // probabilities and the selection.
+    struct Link {
+        uint32_t key, pending;  // direction key (roulette_order_key), pending index
+        double p;
+        bool operator<(const Link& o) const {
+            return key < o.key || (key == o.key && pending < o.pending);
+        }
+    };
+    std::vector<Link> chain;
     std::vector<double> chain_p;
     std::vector<uint8_t> traced;
     bool want_lobes = false;
@@ -275,19 +282,18 @@ void Integrator::roulette(uint64_t id, size_t first, size_t first_ray, Work& w) 
     w.chain.clear();
     for (size_t i = first, ray = first_ray; i < w.pending.size(); ++i) {
         if (!w.pending[i].shadowed) continue;
-        if (roulette_probability(double(luminance(w.pending[i].c)), t) < 1.0)
-            w.chain.emplace_back(roulette_order_key(w.rays[ray].dir), uint32_t(i));
+        const double p = roulette_probability(double(luminance(w.pending[i].c)), t);
+        if (p < 1.0) w.chain.push_back({roulette_order_key(w.rays[ray].dir), uint32_t(i), p});
         ++ray;
     }
     if (w.chain.empty()) return;
     std::sort(w.chain.begin(), w.chain.end());
     w.chain_p.resize(w.chain.size());
     w.traced.resize(w.chain.size());
-    for (size_t j = 0; j < w.chain.size(); ++j)
-        w.chain_p[j] = roulette_probability(double(luminance(w.pending[w.chain[j].second].c)), t);
+    for (size_t j = 0; j < w.chain.size(); ++j) w.chain_p[j] = w.chain[j].p;
     systematic_selection(w.chain_p, roulette_offset(m_settings.seed, id), w.traced);
     for (size_t j = 0; j < w.chain.size(); ++j) {
-        Pending& pd = w.pending[w.chain[j].second];
+        Pending& pd = w.pending[w.chain[j].pending];
         pd.weight = w.traced[j] ? float(1.0 / w.chain_p[j]) : 0.0f;
         w.dropped += !w.traced[j];
     }

@@ -3,7 +3,6 @@
 #include "shading/shadow_roulette.h"
 
 #include "reyes/util/hash.h"
-#include "reyes/util/sampling.h"
 
 #include <algorithm>
 #include <cmath>
@@ -28,23 +27,6 @@ double roulette_probability(double y, double t) {
 double roulette_offset(uint64_t seed, uint64_t vertex_id) {
     const uint64_t h = hash_combine({k_roulette_stream, seed, vertex_id});
     return static_cast<double>(h >> 11) * 0x1p-53;
-}
-
-uint32_t roulette_order_key(const Vec3f& direction) {
-    const Vec2f p = octahedral(direction);
-    auto quantise = [](float c) {
-        const float f = (c * 0.5f + 0.5f) * 65536.0f;
-        return !(f >= 0.0f) ? 0u : f < 65535.0f ? uint32_t(f) : 65535u;  // NaN: 0
-    };
-    // Bits of x and y interleaved (x in the even bits).
-    auto spread = [](uint32_t v) {
-        v = (v | (v << 8)) & 0x00ff00ffu;
-        v = (v | (v << 4)) & 0x0f0f0f0fu;
-        v = (v | (v << 2)) & 0x33333333u;
-        v = (v | (v << 1)) & 0x55555555u;
-        return v;
-    };
-    return spread(quantise(p.x)) | (spread(quantise(p.y)) << 1);
 }
 
 void systematic_selection(std::span<const double> probability, double offset,

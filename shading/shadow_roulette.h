@@ -21,6 +21,7 @@
 #pragma once
 
 #include "reyes/util/math.h"
+#include "reyes/util/sampling.h"
 
 #include <cstdint>
 #include <span>
@@ -46,7 +47,22 @@ double roulette_offset(uint64_t seed, uint64_t vertex_id);
 /// Where a sample with shadow-ray direction `direction` (unit, any frame) goes in the vertex's
 /// chain: the Morton code (16 bits an axis) of its octahedral coordinates, so that the chain
 /// visits nearby directions one after the other.
-uint32_t roulette_order_key(const Vec3f& direction);
+inline uint32_t roulette_order_key(const Vec3f& direction) {
+    const Vec2f p = octahedral(direction);
+    auto quantise = [](float c) {
+        const float f = (c * 0.5f + 0.5f) * 65536.0f;
+        return !(f >= 0.0f) ? 0u : f < 65535.0f ? uint32_t(f) : 65535u;  // NaN: 0
+    };
+    // Bits of x and y interleaved (x in the even bits).
+    auto spread = [](uint32_t v) {
+        v = (v | (v << 8)) & 0x00ff00ffu;
+        v = (v | (v << 4)) & 0x0f0f0f0fu;
+        v = (v | (v << 2)) & 0x33333333u;
+        v = (v | (v << 1)) & 0x55555555u;
+        return v;
+    };
+    return spread(quantise(p.x)) | (spread(quantise(p.y)) << 1);
+}
 
 /// Systematic sampling: `probability[j]` in (0, 1] for the chain's samples in chain order;
 /// `traced[j]` becomes 1 when [offset + S_j, offset + S_j + p_j) contains an integer, where S_j

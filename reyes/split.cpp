@@ -12,6 +12,17 @@ const stats::Counter s_culled_eye("geometry/culled after eye splits");
 bool inside(const Bounds2f& a, const Bounds2f& b) {
     return a.min.x >= b.min.x && a.min.y >= b.min.y && a.max.x <= b.max.x && a.max.y <= b.max.y;
 }
+
+/// A child `c` of `parent`'s split: one level deeper, in the parent's band, with one more eye
+/// split when the parent straddled the eye plane.
+Piece child_piece(const Piece& parent, std::unique_ptr<Primitive> c, bool eye_split) {
+    Piece child;
+    child.primitive = PieceHandle::from_split(std::move(c));
+    child.depth = static_cast<uint8_t>(parent.depth + 1);
+    child.eye_splits = static_cast<uint8_t>(parent.eye_splits + (eye_split ? 1 : 0));
+    child.band = parent.band;
+    return child;
+}
 }  // namespace
 
 bool LeafCollector::defers(const Primitive& p, const Bounds2f& raster) const {
@@ -44,14 +55,7 @@ size_t LeafCollector::open(PieceNode& node, const BucketEntry& entry, int band,
         children.clear();
         primitive->split(m_ctx, children);
         s_splits.add();
-        for (auto& c : children) {
-            Piece child;
-            child.primitive = PieceHandle::from_split(std::move(c));
-            child.depth = static_cast<uint8_t>(item.depth + 1);
-            child.eye_splits = item.eye_splits;
-            child.band = item.band;
-            stack.push_back(std::move(child));
-        }
+        for (auto& c : children) stack.push_back(child_piece(item, std::move(c), false));
     }
     out.opened.clear();
     split_stack(band, &entry, out, nullptr);
@@ -113,11 +117,7 @@ void LeafCollector::split_stack(int band, const BucketEntry* parent, SplitOutput
         primitive->split(m_ctx, children);
         s_splits.add();
         for (auto& c : children) {
-            Piece child;
-            child.primitive = PieceHandle::from_split(std::move(c));
-            child.depth = static_cast<uint8_t>(item.depth + 1);
-            child.eye_splits = static_cast<uint8_t>(item.eye_splits + (straddles ? 1 : 0));
-            child.band = item.band;
+            Piece child = child_piece(item, std::move(c), straddles);
             if (feeder && item.depth < k_feed_depth) feeder->add(std::move(child));
             else stack.push_back(std::move(child));
         }

@@ -146,27 +146,33 @@ struct Leaf {
 };
 static_assert(sizeof(Leaf) == 80);
 
-/// Runs `dice` for the leaf once, whichever bucket asks first; a bucket that finds another
-/// thread dicing it waits until the grid is there. (std::call_once would do, but glibc's makes a
-/// futex-wake system call after every initialisation: one per grid.)
+/// Runs `work` once for a record whose `state` is 0 (not done), 1 (being done) or 2 (done),
+/// whichever thread asks first; a thread that finds another one at it waits until it is done. If
+/// `work` throws, the state goes back to 0 and the exception propagates. (std::call_once would do,
+/// but glibc's makes a futex-wake system call after every initialisation: one per grid.)
 template <class F>
-void dice_once(Leaf& leaf, F&& dice) {
+void run_once(std::atomic<int>& state, F&& work) {
     for (;;) {
-        int state = leaf.dice_state.load(std::memory_order_acquire);
-        if (state == 2) return;
-        if (state == 0 &&
-            leaf.dice_state.compare_exchange_strong(state, 1, std::memory_order_acquire)) {
+        int s = state.load(std::memory_order_acquire);
+        if (s == 2) return;
+        if (s == 0 && state.compare_exchange_strong(s, 1, std::memory_order_acquire)) {
             try {
-                dice();
+                work();
             } catch (...) {
-                leaf.dice_state.store(0, std::memory_order_release);
+                state.store(0, std::memory_order_release);
                 throw;
             }
-            leaf.dice_state.store(2, std::memory_order_release);
+            state.store(2, std::memory_order_release);
             return;
         }
         std::this_thread::yield();
     }
+}
+
+/// Dices and shades the leaf once, whichever bucket asks first (run_once on its dice state).
+template <class F>
+void dice_once(Leaf& leaf, F&& dice) {
+    run_once(leaf.dice_state, std::forward<F>(dice));
 }
 
 /// Records (leaves, piece nodes) in blocks, for the records that end in one band: made and freed
@@ -268,26 +274,10 @@ struct PieceNode {
 };
 static_assert(sizeof(PieceNode) == 64);
 
-/// Runs `open` for the piece once, whichever bucket asks first; a bucket that finds another
-/// thread opening it waits until its children are there.
+/// Opens the piece once, whichever bucket asks first (run_once on its open state).
 template <class F>
 void open_once(PieceNode& node, F&& open) {
-    for (;;) {
-        int state = node.open_state.load(std::memory_order_acquire);
-        if (state == 2) return;
-        if (state == 0 &&
-            node.open_state.compare_exchange_strong(state, 1, std::memory_order_acquire)) {
-            try {
-                open();
-            } catch (...) {
-                node.open_state.store(0, std::memory_order_release);
-                throw;
-            }
-            node.open_state.store(2, std::memory_order_release);
-            return;
-        }
-        std::this_thread::yield();
-    }
+    run_once(node.open_state, std::forward<F>(open));
 }
 
 /// At the end of band `band` (no bucket running): drops the entries of `active` that end in it

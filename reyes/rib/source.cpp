@@ -81,6 +81,23 @@ namespace {
 
 constexpr size_t k_huge_page = size_t(2) << 20;
 
+/// Opens `path` for reading and fills `st`: the descriptor, or -1 with `error` set (a directory
+/// is EISDIR). The caller closes the descriptor.
+int open_for_reading(const std::string& path, struct stat& st, std::string& error) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        error = std::strerror(errno);
+        return -1;
+    }
+    const int status = fstat(fd, &st) != 0 ? errno : S_ISDIR(st.st_mode) ? EISDIR : 0;
+    if (status != 0) {
+        ::close(fd);
+        error = std::strerror(status);
+        return -1;
+    }
+    return fd;
+}
+
 }  // namespace
 
 void ByteBuffer::Free::operator()(char* p) const {
@@ -108,24 +125,13 @@ void ByteBuffer::clear() {
 
 bool read_file_bytes(const std::string& path, ByteBuffer& out, std::string& error) {
     out.clear();
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        error = std::strerror(errno);
-        return false;
-    }
+    struct stat st {};
+    const int fd = open_for_reading(path, st, error);
+    if (fd < 0) return false;
     struct Closer {
         int fd;
         ~Closer() { ::close(fd); }
     } closer{fd};
-    struct stat st {};
-    if (fstat(fd, &st) != 0) {
-        error = std::strerror(errno);
-        return false;
-    }
-    if (S_ISDIR(st.st_mode)) {
-        error = std::strerror(EISDIR);
-        return false;
-    }
     // Regular files have a known size (one byte more sees the end in the first pass); pipes
     // and devices grow the buffer by doubling.
     constexpr size_t k_block = size_t(1) << 20;
@@ -169,21 +175,10 @@ ByteStream::~ByteStream() {
 }
 
 bool ByteStream::open(const std::string& path, std::string& error) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        error = std::strerror(errno);
-        return false;
-    }
-    m_fd = fd;
     struct stat st {};
-    if (fstat(fd, &st) != 0) {
-        error = std::strerror(errno);
-        return false;
-    }
-    if (S_ISDIR(st.st_mode)) {
-        error = std::strerror(EISDIR);
-        return false;
-    }
+    const int fd = open_for_reading(path, st, error);
+    if (fd < 0) return false;
+    m_fd = fd;
     return start(error);
 }
 

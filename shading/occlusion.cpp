@@ -60,6 +60,7 @@ using namespace detail;
 namespace {
 
 const stats::Counter s_shadow_rays("occlusion/shadow rays traced");
+const stats::Counter s_shadow_rays_sphere("occlusion/shadow rays answered by an opaque sphere");
 const stats::Counter s_shadow_rays_invalid("occlusion/shadow rays not traced (invalid)");
 
 void occlusion_filter(const RTCFilterFunctionNArguments* args) {
@@ -127,6 +128,25 @@ void init_state(const ShadowRay& r, RayState& s) {
     s.surface_cos = r.surface_cos;
     s.origin_scale = k_rounding * max_component(glm::abs(r.origin));
     s.seen_count = 0;
+}
+
+// Whether the segment [tnear, tfar] of a valid ray clearly crosses the surface of the sphere
+// s = (centre, radius): a root t of |o + t d - c| = r lies inside the segment by more than 1e-4
+// of the sphere's size plus its distance, and the discriminant is far from zero, so float
+// rounding in Embree's own test cannot disagree. Solved in double precision in the units of t
+// (d need not be unit).
+bool crosses_sphere(const ShadowRay& r, const Vec4f& s) {
+    const glm::dvec3 o = glm::dvec3(r.origin) - glm::dvec3(s.x, s.y, s.z);
+    const glm::dvec3 d(r.dir);
+    const double radius = s.w;
+    const double a = glm::dot(d, d), b = glm::dot(o, d);
+    const double disc = b * b - a * (glm::dot(o, o) - radius * radius);
+    if (!(disc > 1e-6 * a * radius * radius)) return false;  // a miss or near a tangent
+    const double q = std::sqrt(disc);
+    const double margin = 1e-4 * (radius + glm::length(o)) / std::sqrt(a);
+    const double lo = double(r.tnear) + margin, hi = double(r.tfar) - margin;
+    const double t0 = (-b - q) / a, t1 = (-b + q) / a;
+    return (t0 > lo && t0 < hi) || (t1 > lo && t1 < hi);
 }
 
 // With the filter the state holds the answer; without it a hit (tfar = -inf) is opaque.
@@ -281,29 +301,46 @@ int64_t OcclusionScene::Impl::trace_stream(const ShadowRay* rays, int count, Col
     std::array<RayState, k_stream_size> states;
     std::array<RTCRay, k_stream_size> rtc;
     QueryContext ctx;
-    int64_t invalid = 0;
+    std::array<bool, k_stream_size> by_sphere;
+    int64_t invalid = 0, answered = 0;
     for (int base = 0; base < count; base += k_stream_size) {
         const int m = std::min(k_stream_size, count - base);
         bool filter = any_transparent;
         for (int k = 0; k < m; ++k) filter |= needs_filter(rays[base + k]);
         init_context(ctx, states.data(), coherence, filter);
+        int active = 0;
         for (int k = 0; k < m; ++k) {
             const ShadowRay& ray = rays[base + k];
             init_state(ray, states[k]);
             to_rtc(ray, static_cast<unsigned>(k), rtc[k]);
-            if (!valid_ray(ray)) {
+            const bool valid = valid_ray(ray);
+            by_sphere[k] = false;
+            if (valid)
+                for (const Vec4f& s : opaque_spheres)
+                    if (crosses_sphere(ray, s)) {
+                        by_sphere[k] = true;
+                        break;
+                    }
+            if (!valid || by_sphere[k]) {
                 // Inactive in a stream: tnear > tfar.
                 rtc[k] = RTCRay{};
                 rtc[k].tnear = 1.0f;
                 rtc[k].tfar = 0.0f;
                 rtc[k].dir_z = 1.0f;
                 rtc[k].id = static_cast<unsigned>(k);
-                ++invalid;
+                if (!valid) ++invalid;
+                else ++answered;
+            } else {
+                ++active;
             }
         }
-        rtcOccluded1M(scene, &ctx.base, rtc.data(), static_cast<unsigned>(m), sizeof(RTCRay));
-        for (int k = 0; k < m; ++k) results[base + k] = result(filter, rtc[k].tfar, states[k]);
+        if (active > 0)
+            rtcOccluded1M(scene, &ctx.base, rtc.data(), static_cast<unsigned>(m), sizeof(RTCRay));
+        for (int k = 0; k < m; ++k)
+            results[base + k] =
+                by_sphere[k] ? Color3f(0.0f) : result(filter, rtc[k].tfar, states[k]);
     }
+    if (answered) s_shadow_rays_sphere.add(answered);
     return invalid;
 }
 

@@ -6,12 +6,14 @@
 // the curve (the interpolation bound h^2/8 max|P''|); normal-oriented Bezier ribbons when the
 // RIB gave N (Woop et al., "Exploiting Local Orientation Similarity for Efficient Ray Traversal
 // of Hair and Fur", HPG 2014, is the BVH underneath). Surfaces are tessellated triangles with a
-// known chord-error bound, full spheres are exact. Semi-transparent occluders attenuate through an occlusion filter that multiplies
-// (1 - opacity) once per primitive (Embree may report a primitive twice) and opaque hits stop the
-// traversal. Self-intersection is handled per ray (make_shadow_ray): the origin is offset by a
-// float-rounding term scaled to |p|, hair rays start two fibre radii out and may name the curve
-// segment they leave (skip key), whose hits are ignored, and surface rays ignore triangles within
-// the tessellation error above their tangent plane (make_surface_shadow_ray).
+// known chord-error bound, full spheres are exact (a batch's rays that clearly cross an opaque
+// sphere are answered by the ray-sphere test alone). Semi-transparent occluders attenuate
+// through an occlusion filter that multiplies (1 - opacity) once per primitive (Embree may
+// report a primitive twice) and opaque hits stop the traversal. Self-intersection is handled per
+// ray (make_shadow_ray): the origin is offset by a float-rounding term scaled to |p|, hair rays
+// start two fibre radii out and may name the curve segment they leave (skip key), whose hits are
+// ignored, and surface rays ignore triangles within the tessellation error above their tangent
+// plane (make_surface_shadow_ray).
 // docs/occlusion.md has the rules and numbers.
 // The input format (OccluderSet) is plain data: shading/ never sees reyes/ primitives.
 #pragma once
@@ -158,6 +160,11 @@ struct OcclusionBuildOptions {
     /// (watertight traversal, slower).
     bool compact = false;
     bool robust = false;
+    /// Batched queries answer a ray that clearly crosses an opaque sphere (when the scene has at
+    /// most 8 opaque ones) by an exact ray-sphere test instead of Embree: it is occluded whatever
+    /// else it meets. Rays near a tangent or within rounding of a segment end are left to Embree,
+    /// so the answers are Embree's. False: every ray goes through Embree (tests, benchmarks).
+    bool analytic_spheres = true;
 };
 
 /// The number of chords (1..max_chords) at which the piecewise-linear interpolation of the cubic

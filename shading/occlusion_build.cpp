@@ -141,7 +141,11 @@ void build_spheres(OcclusionScene::Impl& impl, const OccluderSet& set) {
         data->entry_of_prim.push_back(prim);
         data->opacity.push_back(op);
         any_transparent |= !opaque(op);
+        if (opaque(op)) impl.opaque_spheres.emplace_back(s.centre, s.radius);
     }
+    if (!impl.options.analytic_spheres ||
+        impl.opaque_spheres.size() > OcclusionScene::Impl::k_max_exact_spheres)
+        impl.opaque_spheres.clear();
     if (points.empty()) return;
     if (!any_transparent) data->opacity.clear();
     RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_SPHERE_POINT);

@@ -80,6 +80,11 @@ struct OcclusionScene::Impl {
     std::string first_error;
     std::atomic<int64_t> embree_bytes{0};  // the device's memory monitor
     size_t curve_prims = 0;
+    // The opaque spheres (centre, radius) when there are at most k_max_exact_spheres of them: a
+    // ray that clearly passes through one is occluded whatever else it meets, so trace_stream
+    // answers it without Embree.
+    std::vector<Vec4f> opaque_spheres;
+    static constexpr size_t k_max_exact_spheres = 8;
     OcclusionBuildOptions options;  // as built
 
     ~Impl() {

@@ -27,10 +27,12 @@ ShadedGridPool::~ShadedGridPool() {
 }
 
 int ShadedGridPool::pool_key(const ShadedGrid& g) {
-    // The arrays sized per vertex must agree, so that a grid of that many vertices resizes them
-    // without reallocating and holds what a fresh grid would.
+    // Keyed by the vertex count of its positions, which a grid of that many vertices resizes
+    // without reallocating. Its colours (one per vertex, per row of a centre line, or none when
+    // shared) are sized exactly by shade_grid(), so that it holds what a fresh grid would; a
+    // grid with more colours than vertices is not one shade_grid() made.
     const size_t n = g.raster.capacity();
-    if (n == 0 || n > size_t(k_max_vertices) || g.Ci.capacity() != n) return 0;
+    if (n == 0 || n > size_t(k_max_vertices) || g.Ci.capacity() > n) return 0;
     return static_cast<int>(n);
 }
 

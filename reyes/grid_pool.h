@@ -4,11 +4,13 @@
 // allocations per grid on the hair frame). Grids are diced on one thread and freed on whichever
 // thread finishes their last bucket column, so each thread keeps its own free lists (no lock on
 // the common path) and passes what does not fit to a bounded shared overflow under a mutex.
-// A grid is reused only for exactly the vertex count its arrays were sized for, so a recycled
-// grid's arrays have the capacity a fresh one would get (ShadedGrid::memory_bytes() and the
-// render's `memory/peak shaded grids in flight` are unchanged); its lighting state and opacities
-// are freed when it is pooled. The pool holds at most local_grids per thread plus shared_grids
-// grids of at most k_max_vertices vertices; it reports `memory/shaded grids recycled`,
+// A grid is reused only for exactly the vertex count its positions were sized for, and
+// shade_grid() sizes its colours exactly (one per vertex, per row of a centre line, or none when
+// shared), so a recycled grid's arrays have the capacity a fresh one would get
+// (ShadedGrid::memory_bytes() and the render's `memory/peak shaded grids in flight` are
+// unchanged); its lighting state and opacities are freed when it is pooled. The pool holds at
+// most local_grids per thread plus shared_grids grids of at most k_max_vertices vertices; it
+// reports `memory/shaded grids recycled`,
 // `memory/shaded grids allocated` and `memory/peak shaded grids pooled` (bytes).
 // Thread-safety: acquire() and release() may run concurrently on any threads; clear(), size(),
 // bytes() and the destructor must not run concurrently with them.

@@ -121,7 +121,13 @@ inline void BucketHider::store_value(int si, const ShadedGrid& g, const int v[3]
                                      const float l[3]) {
     const int v0 = v[0], v1 = v[1], v2 = v[2];
     const float l0 = l[0], l1 = l[1], l2 = l[2];
-    const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+    // A grid's shared colour is read for every vertex (mask 0), a centre line's per row (shift
+    // 1): the same sum of products of the same operands as per-vertex colours.
+    const Color3f* const C = g.colours();
+    const size_t cm = g.colour_mask();
+    const int cs = g.colour_shift;
+    const Color3f Ci =
+        l0 * C[(v0 & cm) >> cs] + l1 * C[(v1 & cm) >> cs] + l2 * C[(v2 & cm) >> cs];
     float* dst = &m_value[size_t(si) * m_channels];
     dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z, dst[3] = 1.0f;
     const int gs = g.aov_stride;
@@ -136,7 +142,10 @@ inline bool BucketHider::write_hit(const ShadedGrid& g, uint64_t order, int si, 
     const int v0 = v[0], v1 = v[1], v2 = v[2];
     const float z = l0 * g.raster[v0].z + l1 * g.raster[v1].z + l2 * g.raster[v2].z;
     if (!(z >= m_settings.near_clip && z <= m_settings.far_clip) || z >= m_z[si]) return false;
-    const Color3f Oi = g.opaque ? Color3f(1.0f) : l0 * g.Oi[v0] + l1 * g.Oi[v1] + l2 * g.Oi[v2];
+    const Color3f* const O = g.opacities();
+    const size_t om = g.opacity_mask();
+    const Color3f Oi =
+        g.opaque ? Color3f(1.0f) : l0 * O[v0 & om] + l1 * O[v1 & om] + l2 * O[v2 & om];
     const bool opaque = g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f);
     const Hit hit{&g, {v0, v1, v2}, {l0, l1, l2}};
     if (opaque) {
@@ -173,7 +182,8 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
                            size_t(g.nu);
         for (size_t k = first; k < end; k += 64 / sizeof(Vec3f)) {
             __builtin_prefetch(R + k);
-            if (!g.deferred) __builtin_prefetch(g.Ci.data() + k);
+            if (!g.deferred && !g.Ci.empty())
+                __builtin_prefetch(g.Ci.data() + (k >> g.colour_shift));
         }
     }
     for (int j = 0; j + 1 < g.nv; ++j) {
@@ -466,7 +476,7 @@ void BucketHider::resolve(const ChunkLighter& lighter) {
             const ShadedGrid& g = *fh.hit.grid;
             const int v0 = fh.hit.v[0], v1 = fh.hit.v[1], v2 = fh.hit.v[2];
             const float l0 = fh.hit.l[0], l1 = fh.hit.l[1], l2 = fh.hit.l[2];
-            const Color3f Ci = l0 * g.Ci[v0] + l1 * g.Ci[v1] + l2 * g.Ci[v2];
+            const Color3f Ci = l0 * g.colour(v0) + l1 * g.colour(v1) + l2 * g.colour(v2);
             const Color3f Oi = fh.Oi;
             const Color3f w = T * Oi;
             acc[0] += w.x * Ci.x;

@@ -151,15 +151,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
     const int nbx = (cx1 - cx0 + bw - 1) / bw, nby = (cy1 - cy0 + bh - 1) / bh;
     const int nbuckets = nbx * nby;
     const BandMap bands{cy0, bh, nby, pad_y};
-    // The bucket columns a raster bound's sample regions overlap (clamped before the conversion,
-    // so a huge bound never overflows it).
-    auto bucket_columns = [&](const Bounds2f& r) {
-        auto column = [&](float x) {
-            return static_cast<int>(std::floor(std::clamp((x - cx0) / bw, -1.0f, float(nbx))));
-        };
-        return Vec2i(std::max(0, column(r.min.x - pad_x)), std::min(nbx - 1, column(r.max.x + pad_x)));
-    };
-    LeafCollector collector(scene, ctx, region, bands, bucket_columns,
+    const ColumnMap columns{cx0, bw, nbx, pad_x};
+    LeafCollector collector(scene, ctx, region, bands, columns,
                             std::max(0, settings.defer_piece_buckets));
     s_primitives.add(static_cast<int64_t>(scene.primitives.size()));
     // pending[band]: pieces not split yet because their bound starts in that band.
@@ -249,7 +242,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             list.reserve(total);
             for (auto& parts : column_parts) {
                 // The indices ascend but the entries of one column are spread over the band's
-                // list (split order): prefetched ahead, both lines a 48-byte entry may touch.
+                // list (split order): prefetched ahead, both lines a 40-byte entry may touch.
                 const std::vector<uint32_t>& index = parts[bx];
                 constexpr size_t k_prefetch = 16;
                 for (size_t j = 0; j < index.size(); ++j) {
@@ -344,10 +337,9 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                     diced_in_loop += took;
                 });
                 for (uint32_t c = 0; c < node.child_count; ++c) {
-                    const OpenChild& child = node.children[c];
-                    const BucketEntry& ce = child.entry;
-                    if (child.first_band <= by && by <= ce.last_band && ce.first_column <= bx &&
-                        bx <= ce.last_column) {
+                    const BucketEntry& ce = node.children()[c];
+                    if (ce.first_band > by || by > ce.last_band(bands)) continue;
+                    if (const Vec2i cols = ce.columns(columns); cols.x <= bx && bx <= cols.y) {
                         heap.push_back(ce);
                         std::push_heap(heap.begin(), heap.end(), farther);
                     }
@@ -388,7 +380,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             if (const ShadedGrid* g = leaf.grid()) {
                 // The hider keeps references into the grid (deferred shading) until resolve.
                 hider.sample(*g, e.order);
-                if (e.last_band == by && e.last_column == bx) mine_to_free.push_back(&leaf);
+                if (e.last_band(bands) == by && e.columns(columns).y == bx)
+                    mine_to_free.push_back(&leaf);
             }
         }
         s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -520,9 +513,10 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                     const size_t begin = active.size() * size_t(t) / size_t(threads);
                     const size_t end = active.size() * size_t(t + 1) / size_t(threads);
                     std::vector<int> count(size_t(nbx), 0);
-                    for (size_t i = begin; i != end; ++i)
-                        for (int bx = active[i].first_column; bx <= active[i].last_column; ++bx)
-                            ++count[bx];
+                    for (size_t i = begin; i != end; ++i) {
+                        const Vec2i cols = active[i].columns(columns);
+                        for (int bx = cols.x; bx <= cols.y; ++bx) ++count[bx];
+                    }
                     auto& parts = column_parts.local();
                     int64_t n = 0;
                     for (int bx = 0; bx < nbx; ++bx) {
@@ -530,8 +524,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
                         n += count[bx];
                     }
                     for (size_t i = begin; i != end; ++i) {
-                        const BucketEntry& a = active[i];
-                        for (int bx = a.first_column; bx <= a.last_column; ++bx)
+                        const Vec2i cols = active[i].columns(columns);
+                        for (int bx = cols.x; bx <= cols.y; ++bx)
                             parts[bx].push_back(static_cast<uint32_t>(i));
                     }
                     entries += n;
@@ -560,7 +554,8 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         peak_split_bytes = std::max(peak_split_bytes, split_bytes(band_entries));
         // 4. Leaves and pieces that end in this band are done; the children of the pieces opened
         // in it replace them in the later bands (in `active`, or waiting for their first band).
-        child_bytes -= hand_on_children(active, pending_entries, band, pending_entry_count);
+        child_bytes -=
+            hand_on_children(active, pending_entries, band, bands, pending_entry_count);
         peak_pieces = std::max(peak_pieces, waiting + pending_entry_count +
                                                 static_cast<int64_t>(active.size()));
         // Opened pieces that end in this band still hold their children (none reach a later
@@ -572,7 +567,7 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             for (auto& block : done)
                 for (size_t j = 0; j < LeafBlocks::k_block; ++j)
                     child_bytes -=
-                        static_cast<int64_t>(block[j].child_count * sizeof(OpenChild));
+                        static_cast<int64_t>(block[j].child_count * sizeof(BucketEntry));
         }
         // Freeing them touches every leaf (cold): in parallel, block by block (with the grids
         // no bucket handed back: diced after their last column's bucket had passed them).

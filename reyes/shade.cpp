@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstring>
 #include <mutex>
 #include <optional>
 
@@ -115,19 +116,21 @@ struct DeferredLighting {
 void DeferredLighting::store(const ShadedGrid& g, int first, int m, const std::vector<Color3f>& Ci,
                              const std::vector<float>& aov, int from) const {
     const int nu = g.nu, stride = ctx->aov_floats;
-    auto put = [&](int vertex, int k) {
-        g.Ci[vertex] = Ci[k];
+    auto put_aovs = [&](int vertex, int k) {
         for (const auto& [offset, floats] : ctx->lighting_ranges)
             std::copy_n(aov.begin() + size_t(k) * stride + offset, floats,
                         g.aov.begin() + size_t(vertex) * stride + offset);
     };
+    // A centre line's colours are one per row (g.colour_shift 1), which both its vertices read.
     for (int k = 0; k < m; ++k) {
         const int point = first + k;
+        g.Ci[size_t(point)] = Ci[size_t(from + k)];
+        if (ctx->lighting_ranges.empty()) continue;
         if (centre_line) {
-            put(point * nu, from + k);
-            put(point * nu + 1, from + k);
+            put_aovs(point * nu, from + k);
+            put_aovs(point * nu + 1, from + k);
         } else {
-            put(point, from + k);
+            put_aovs(point, from + k);
         }
     }
 }
@@ -276,6 +279,31 @@ void compute_band_bounds(ShadedGrid& g) {
 
 namespace {
 
+/// True when f(k) has the same bits for every k in [0, n) (so that storing f(0) once gives the
+/// hider's arithmetic the same operands: -0 and 0, or two NaNs, are not merged).
+template <class F>
+bool all_equal(int n, F&& f) {
+    if (n <= 0) return true;
+    const Color3f first = f(0);
+    for (int k = 1; k < n; ++k) {
+        const Color3f c = f(k);
+        if (std::memcmp(&c, &first, sizeof(Color3f)) != 0) return false;
+    }
+    return true;
+}
+
+/// Frees a per-vertex array a grid no longer needs (a recycled grid keeps its capacity
+/// otherwise, and memory_bytes() counts capacity).
+void release(std::vector<Color3f>& a) {
+    if (a.capacity() != 0) std::vector<Color3f>().swap(a);
+}
+
+/// Sets `a` to m copies of `value` with a capacity of exactly m (what a fresh grid holds).
+void assign_exactly(std::vector<Color3f>& a, size_t m, const Color3f& value) {
+    if (a.capacity() == m) a.assign(m, value);
+    else std::vector<Color3f>(m, value).swap(a);
+}
+
 /// shade_grid() but the eager lighting.
 void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     const stats::ScopedTimer timer(s_shade_time);
@@ -286,11 +314,11 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     out.nv = grid.nv;
     out.grid_id = grid.grid_id;
     out.raster.resize(n);
-    out.Ci.resize(n);
     out.aov_stride = ctx.aov_floats;
     out.aov.assign(size_t(n) * ctx.aov_floats, 0.0f);
     out.deferred.reset();
     out.chunk_rows = 1;
+    out.colour_shift = 0;
     // An opaque grid keeps no opacities (the hider reads none): a third of its memory. A vertex
     // is opaque when its clamped opacity is 1, i.e. when every component is >= 1 (NaN is not).
     auto opacity = [&](int k) { return glm::clamp(grid.Os[k], Color3f(0.0f), Color3f(1.0f)); };
@@ -300,8 +328,13 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
         opaque = o.x >= 1.0f && o.y >= 1.0f && o.z >= 1.0f;
     }
     out.opaque = opaque;
-    out.Oi.clear();
-    if (!out.opaque) {
+    out.Oi_shared = Color3f(1.0f);
+    if (out.opaque) {
+        out.Oi.clear();
+    } else if (const Color3f o = opacity(0); all_equal(n, [&](int k) { return opacity(k); })) {
+        out.Oi_shared = o;
+        release(out.Oi);
+    } else {
         out.Oi.resize(n);
         for (int k = 0; k < n; ++k) out.Oi[k] = opacity(k);
     }
@@ -319,24 +352,34 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
     out.zmin = zmin;
     compute_band_bounds(out);
 
+    // Colours that need no lighting are stored once when every vertex's is the same bit for
+    // bit (the values are compared, whatever the primitive variable's class).
     const Material& material = *grid.attributes->material;
+    out.Ci_shared = Color3f(0.0f);
+    auto shared_colour = [&](const Color3f& c) {
+        out.Ci_shared = c;
+        release(out.Ci);
+    };
     switch (material.kind) {
         case SurfaceKind::constant:
-            for (int k = 0; k < n; ++k) out.Ci[k] = grid.Cs[k];
+            if (n > 0 && all_equal(n, [&](int k) { return grid.Cs[k]; })) {
+                shared_colour(grid.Cs[0]);
+            } else {
+                assign_exactly(out.Ci, size_t(n), Color3f(0.0f));
+                for (int k = 0; k < n; ++k) out.Ci[k] = grid.Cs[k];
+            }
             break;
         case SurfaceKind::emitter:
-            for (int k = 0; k < n; ++k) out.Ci[k] = material.emission;
+            shared_colour(material.emission);
             break;
         case SurfaceKind::matte:
         case SurfaceKind::diffuse:
         case SurfaceKind::hair: {
             if (!ctx.integrator) {
                 s_unlit.add();
-                std::fill(out.Ci.begin(), out.Ci.end(), Color3f(0.0f));
+                shared_colour(Color3f(0.0f));
                 break;
             }
-            // Black until a chunk is lit (a recycled grid would otherwise hold its last colours).
-            std::fill(out.Ci.begin(), out.Ci.end(), Color3f(0.0f));
             const bool hair = material.kind == SurfaceKind::hair && grid.kind == GridKind::hair;
             auto d = std::make_shared<DeferredLighting>();
             d->ctx = &ctx;
@@ -352,6 +395,10 @@ void prepare_grid(const Grid& grid, const ShadeContext& ctx, ShadedGrid& out) {
             d->centre_line = hair && grid.nu == 2;
             d->points_per_row = d->centre_line ? 1 : grid.nu;
             const int m = d->centre_line ? grid.nv : n;
+            // One colour per shading point (a centre line's row: both its vertices read it),
+            // black until its chunk is lit (a recycled grid would otherwise hold its last ones).
+            out.colour_shift = d->centre_line ? 1 : 0;
+            assign_exactly(out.Ci, size_t(m), Color3f(0.0f));
             // Matte multiplies Kd by the colour; PxrDiffuse's diffuseColor stands alone; hair
             // takes Cs as a tint of the light that passed through the fibre (TT, TRT).
             const bool tinted = material.kind != SurfaceKind::diffuse;

@@ -1,8 +1,11 @@
 // The pipeline's shading step, split in two for deferred shading (issue #5). At dicing,
 // shade_grid() computes everything that needs no lighting: raster positions, band bounds,
-// opacity, Surface "constant" and emitter colours and the geometric AOVs. A lit grid keeps, in
-// its DeferredLighting, the vertex data the integrator reads (not the Grid), and is lit later, in
-// fixed chunks of rows of vertices, by light_chunks() for the chunks a bucket's visible samples
+// opacity, Surface "constant" and emitter colours and the geometric AOVs (a colour or opacity
+// that every vertex has bit for bit is stored once, and a lit ribbon shaded along its centre
+// line keeps one colour per row: the hider reads them with the same arithmetic as one per
+// vertex, docs/design.md "Memory"). A lit grid keeps, in its DeferredLighting, the vertex data
+// the integrator reads (not the Grid), and is lit later, in fixed chunks of rows of vertices, by
+// light_chunks() for the chunks a bucket's visible samples
 // need: each chunk once (a thread claims it atomically; the chunks one call claims are lit
 // together, runs of consecutive chunks as ranges of one Integrator::shade_ranges() call with one
 // shadow-ray stream), with the mis splits its pilot chose once on the whole grid
@@ -47,11 +50,20 @@ struct ShadedGrid {
     int nu = 0, nv = 0;
     uint64_t grid_id = 0;
     std::vector<Vec3f> raster;   ///< raster x, y and camera depth z per vertex
-    /// Colour (not premultiplied) per vertex. Lit grids: written by light_chunks() by the one
-    /// thread that claimed the chunk (hence mutable), valid for a vertex only after its chunk
-    /// is lit.
+    /// Colour (not premultiplied) per vertex, or empty when every vertex has the colour
+    /// `Ci_shared` (a grid that needs no lighting whose vertices' colours are equal bit for bit
+    /// stores it once: half of its memory), or one per row of a ribbon lit along its centre line
+    /// (colour_shift 1: both vertices of a row have its colour). Lit grids: written by
+    /// light_chunks() by the one thread that claimed the chunk (hence mutable), valid for a
+    /// vertex only after its chunk is lit. Read it through colours(), colour_mask() and
+    /// colour_shift.
     mutable std::vector<Color3f> Ci;
-    std::vector<Color3f> Oi;     ///< opacity per vertex; empty when the grid is opaque
+    /// Opacity per vertex; empty when the grid is opaque or when every vertex has the opacity
+    /// `Oi_shared` (equal bit for bit). Read it through opacities() and opacity_mask().
+    std::vector<Color3f> Oi;
+    Color3f Ci_shared{0.0f};  ///< every vertex's colour when Ci is empty
+    Color3f Oi_shared{1.0f};  ///< every vertex's opacity when Oi is empty (and !opaque)
+    int colour_shift = 0;     ///< Ci holds one colour per 2^colour_shift vertices (0 or 1)
     /// aov_stride floats per vertex; the lighting AOVs of a lit grid are written with Ci.
     mutable std::vector<float> aov;
     int aov_stride = 0;
@@ -72,6 +84,17 @@ struct ShadedGrid {
 
     /// The lighting chunk vertex `vertex` belongs to (deferred grids).
     int chunk_of(int vertex) const { return vertex / nu / chunk_rows; }
+    /// Vertex v's colour is colours()[(v & colour_mask()) >> colour_shift]: the array, or the
+    /// shared colour with a mask of 0 (the same arithmetic on the same bits either way).
+    const Color3f* colours() const { return Ci.empty() ? &Ci_shared : Ci.data(); }
+    size_t colour_mask() const { return Ci.empty() ? 0 : ~size_t(0); }
+    /// Vertex v's colour (colours(), colour_mask() and colour_shift in one call).
+    const Color3f& colour(int v) const {
+        return colours()[(size_t(v) & colour_mask()) >> colour_shift];
+    }
+    /// Vertex v's opacity is opacities()[v & opacity_mask()] (grids that are not opaque).
+    const Color3f* opacities() const { return Oi.empty() ? &Oi_shared : Oi.data(); }
+    size_t opacity_mask() const { return Oi.empty() ? 0 : ~size_t(0); }
     size_t memory_bytes() const;
 };
 

@@ -31,7 +31,7 @@ bool LeafCollector::defers(const Primitive& p, const Bounds2f& raster) const {
     // (Primitive::children_nest: curve pieces).
     if (!p.children_nest()) return false;
     const Bounds2f r = piece_cull_raster(raster);
-    const Vec2i cols = m_columns(r);
+    const Vec2i cols = m_columns.columns(r);
     const int64_t n = int64_t(std::max(0, cols.y - cols.x + 1)) *
                       std::max(0, m_bands.last(r) - m_bands.first(r) + 1);
     return n <= m_defer_buckets;
@@ -49,7 +49,7 @@ size_t LeafCollector::open(PieceNode& node, const BucketEntry& entry, int band,
     std::vector<Piece>& stack = out.stack;
     stack.clear();
     {
-        Piece item = std::move(node.piece);
+        const Piece& item = node.piece();
         const PieceHandle::Access primitive(item.primitive);
         std::vector<std::unique_ptr<Primitive>>& children = out.children;
         children.clear();
@@ -59,10 +59,13 @@ size_t LeafCollector::open(PieceNode& node, const BucketEntry& entry, int band,
     }
     out.opened.clear();
     split_stack(band, &entry, out, nullptr);
-    node.child_count = static_cast<uint32_t>(out.opened.size());
-    node.children = std::make_unique<OpenChild[]>(out.opened.size());
-    std::copy(out.opened.begin(), out.opened.end(), node.children.get());
-    return out.opened.size() * sizeof(OpenChild);
+    auto children = std::make_unique<BucketEntry[]>(out.opened.size());
+    std::copy(out.opened.begin(), out.opened.end(), children.get());
+    // Split: the node's storage holds the children from here (if anything above threw, it still
+    // holds the piece, and the next bucket to ask opens it again).
+    node.take_piece();
+    node.set_children(std::move(children), static_cast<uint32_t>(out.opened.size()));
+    return out.opened.size() * sizeof(BucketEntry);
 }
 
 void LeafCollector::split_stack(int band, const BucketEntry* parent, SplitOutput& out,
@@ -129,7 +132,7 @@ void LeafCollector::add_leaf(Piece piece, Vec2i rate, const Bounds2f& r, float z
                              SplitOutput& out) const {
     ++out.made;
     if (parent && !(inside(r, parent->raster) && zmin > parent->zmin)) ++out.outside;
-    const Vec2i cols = m_columns(r);
+    const Vec2i cols = m_columns.columns(r);
     const int last_band = m_bands.last(r);
     // Listed from the band the split-everything pipeline would have made it in (the bands
     // before the current one are done: it reaches none of them).
@@ -142,16 +145,15 @@ void LeafCollector::add_leaf(Piece piece, Vec2i rate, const Bounds2f& r, float z
     Leaf& leaf = out.blocks[size_t(last_band)].add();
     leaf.piece = std::move(piece.primitive);
     leaf.rate = rate;
-    const BucketEntry e{order, BucketEntry::of(&leaf), r, zmin, last_band, cols.y, cols.x};
-    if (parent) out.opened.push_back({e, start});
-    else out.leaves.push_back(e);
+    if (parent) out.opened.push_back({order, BucketEntry::of(&leaf), r, zmin, start});
+    else out.leaves.push_back({order, BucketEntry::of(&leaf), r, zmin, 0});
 }
 
 void LeafCollector::add_node(Piece piece, const Bounds2f& r, float zmin, uint64_t order,
                              int band, const BucketEntry* parent, SplitOutput& out) const {
     if (parent && !(inside(r, parent->raster) && zmin > parent->zmin)) ++out.outside;
     const Bounds2f pr = piece_cull_raster(r);
-    const Vec2i cols = m_columns(pr);
+    const Vec2i cols = m_columns.columns(pr);
     const int last_band = m_bands.last(pr);
     const int start = parent ? piece.band : band;
     const int rows = last_band - std::max(start, band) + 1;
@@ -161,38 +163,36 @@ void LeafCollector::add_node(Piece piece, const Bounds2f& r, float zmin, uint64_
     if (out.nodes.empty()) out.nodes.resize(size_t(m_bands.nby));
     PieceNode& node = out.nodes[size_t(last_band)].add();
     piece.band = start;
-    node.piece = std::move(piece);
-    const BucketEntry e{order,     BucketEntry::of(&node), pr, piece_cull_depth(zmin),
-                        last_band, cols.y,                 cols.x};
-    if (parent) out.opened.push_back({e, start});
+    node.piece() = std::move(piece);
+    const BucketEntry e{order, BucketEntry::of(&node), pr, piece_cull_depth(zmin),
+                        parent ? start : 0};
+    if (parent) out.opened.push_back(e);
     else out.leaves.push_back(e);
 }
 
 int64_t hand_on_children(std::vector<BucketEntry>& active,
                          std::vector<std::vector<BucketEntry>>& waiting, int band,
-                         int64_t& waiting_count) {
+                         const BandMap& bands, int64_t& waiting_count) {
     std::vector<BucketEntry> carried;
     int64_t released = 0;
     std::function<void(PieceNode&)> hand_on = [&](PieceNode& node) {
         for (uint32_t c = 0; c < node.child_count; ++c) {
-            const OpenChild& child = node.children[c];
-            const BucketEntry& ce = child.entry;
-            if (ce.last_band <= band) continue;
+            const BucketEntry& ce = node.children()[c];
+            if (ce.last_band(bands) <= band) continue;
             if (ce.is_piece() && ce.node()->open_state.load() == 2) {
                 hand_on(*ce.node());
-            } else if (child.first_band <= band + 1) {
+            } else if (ce.first_band <= band + 1) {
                 carried.push_back(ce);
             } else {
-                waiting[size_t(child.first_band)].push_back(ce);
+                waiting[size_t(ce.first_band)].push_back(ce);
                 ++waiting_count;
             }
         }
-        released += static_cast<int64_t>(node.child_count * sizeof(OpenChild));
-        node.children.reset();
-        node.child_count = 0;
+        released += static_cast<int64_t>(node.child_count * sizeof(BucketEntry));
+        node.release_children();
     };
     std::erase_if(active, [&](const BucketEntry& a) {
-        if (a.last_band <= band) return true;
+        if (a.last_band(bands) <= band) return true;
         if (!a.is_piece() || a.node()->open_state.load() != 2) return false;
         hand_on(*a.node());
         return true;

@@ -11,7 +11,7 @@
 // whole when its bound is occluded, and the first bucket that finds it visible opens it (splits
 // it once, open_once) into children shared by every bucket and later band that reaches them.
 // Pieces that can describe themselves by value (PieceRef, reyes/primitive.h) cost no heap
-// primitive while they wait. A leaf in flight costs an 80-byte Leaf, a 48-byte BucketEntry in the
+// primitive while they wait. A leaf in flight costs an 80-byte Leaf, a 40-byte BucketEntry in the
 // band's list and 4 bytes per bucket column in the bucket lists (docs/design.md "Memory").
 // Thread-safety: collect() may run concurrently with distinct SplitOutputs; dice_once() may run
 // concurrently on one leaf.
@@ -29,6 +29,7 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <new>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -208,40 +209,63 @@ using LeafBlocks = RecordBlocks<Leaf>;
 
 struct PieceNode;
 
+/// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
+struct BandMap {
+    int cy0, bh, nby, pad_y;
+    int band(float y) const {
+        return static_cast<int>(std::floor(std::clamp((y - cy0) / bh, 0.0f, float(nby - 1))));
+    }
+    int first(const Bounds2f& r) const { return band(r.min.y - pad_y); }
+    int last(const Bounds2f& r) const { return band(r.max.y + pad_y); }
+};
+
+/// The columns of buckets a raster bound's sample regions overlap (x: first, y: last), clamped
+/// to the image (and before the conversion, so a huge bound never overflows it).
+struct ColumnMap {
+    int cx0, bw, nbx, pad_x;
+    Vec2i columns(const Bounds2f& r) const {
+        auto column = [&](float x) {
+            return static_cast<int>(std::floor(std::clamp((x - cx0) / bw, -1.0f, float(nbx))));
+        };
+        return Vec2i(std::max(0, column(r.min.x - pad_x)),
+                     std::min(nbx - 1, column(r.max.x + pad_x)));
+    }
+};
+
 /// What a bucket needs to sort and cull a leaf or an unsplit piece without touching it; also the
 /// band loop's record of a leaf or piece in flight (kept contiguous, so listing them touches no
-/// record). 48 bytes. A piece's raster bound and depth are padded (piece_cull_raster(),
-/// piece_cull_depth()), so its children's lie inside them and sort after it.
+/// record). 40 bytes. A piece's raster bound and depth are padded (piece_cull_raster(),
+/// piece_cull_depth()), so its children's lie inside them and sort after it. The bands and
+/// bucket columns an entry reaches are not stored: they are the BandMap's and ColumnMap's of
+/// its raster bound (the one they were computed from when it was made), and the bucket of its
+/// last band and column hands a leaf's grid back to be freed (no per-visit reference count, so
+/// a bucket that culls the leaf touches nothing but this entry).
 struct BucketEntry {
     uint64_t order;  // the primitive's stable id: depth ties break by it
     uintptr_t item;  // the Leaf, or the PieceNode with the low bit set
     Bounds2f raster;
     float zmin;
-    // The last band and bucket column the leaf reaches: the bucket there hands the leaf's grid
-    // back to be freed (no per-visit reference count, so a bucket that culls the leaf touches
-    // nothing but this entry). Its sample regions overlap columns first_column..last_column.
-    int last_band, last_column;
-    int first_column;
+    /// A child made by opening a piece: the first band it is listed in (the band the
+    /// split-everything pipeline would have made it in: its own first band, or its parent's if
+    /// later). 0 in the band lists, where it is not read.
+    int32_t first_band;
 
     static uintptr_t of(Leaf* leaf) { return reinterpret_cast<uintptr_t>(leaf); }
     static uintptr_t of(PieceNode* node) { return reinterpret_cast<uintptr_t>(node) | 1u; }
     bool is_piece() const { return (item & 1u) != 0; }
     Leaf* leaf() const { return reinterpret_cast<Leaf*>(item); }
     PieceNode* node() const { return reinterpret_cast<PieceNode*>(item & ~uintptr_t(1)); }
+    /// The last band its sample regions reach.
+    int last_band(const BandMap& bands) const { return bands.last(raster); }
+    /// The bucket columns its sample regions overlap (first, last).
+    Vec2i columns(const ColumnMap& columns) const { return columns.columns(raster); }
 };
-static_assert(sizeof(BucketEntry) == 48);
+static_assert(sizeof(BucketEntry) == 40);
 
 /// The order a bucket takes its entries in: nearest first, ties by order.
 inline bool nearer(const BucketEntry& a, const BucketEntry& c) {
     return a.zmin < c.zmin || (a.zmin == c.zmin && a.order < c.order);
 }
-
-/// A child made by opening a piece: its entry, and the first band it is listed in (the band the
-/// split-everything pipeline would have made it in: its own first band, or its parent's if later).
-struct OpenChild {
-    BucketEntry entry;
-    int first_band;
-};
 
 /// The raster bound a piece entry is culled and listed by: its own grown by 1/64 pixel plus a
 /// relative 2^-16, which covers the rounding of its children's bounds (the split's de Casteljau
@@ -261,18 +285,59 @@ inline float piece_cull_depth(float zmin) {
 /// An unsplit piece in the bucket lists, from the band where it is made to the last band its
 /// bound reaches. The first bucket that finds it visible opens it (open_once: splits it once);
 /// its children (leaves and pieces) are then shared by every bucket of the band that reaches the
-/// piece, and at the band's end replace it in the later bands' lists. 64 bytes.
+/// piece, and at the band's end replace it in the later bands' lists. The piece and the children
+/// array share their storage (a node holds the piece until it is opened, then the children
+/// until they are handed on): 56 bytes.
 struct PieceNode {
-    PieceNode() = default;
+    PieceNode() { new (&m_held.piece) Piece(); }
     PieceNode(const PieceNode&) = delete;
     PieceNode& operator=(const PieceNode&) = delete;
+    ~PieceNode() {
+        if (m_holds_piece) m_held.piece.~Piece();
+        else delete[] m_held.children;
+    }
 
-    std::atomic<int> open_state{0};  // 0 closed, 1 being opened, 2 open (`children` is final)
-    uint32_t child_count = 0;
-    std::unique_ptr<OpenChild[]> children;  // set when opened, released once handed on
-    Piece piece;
+    std::atomic<int> open_state{0};  // 0 closed, 1 being opened, 2 open (the children are final)
+    uint32_t child_count : 31 = 0;
+
+    /// The piece, until take_piece().
+    Piece& piece() { return m_held.piece; }
+    /// Moves the piece out (once it is split); the node holds children from here on (none
+    /// yet). Only once.
+    Piece take_piece() {
+        Piece p = std::move(m_held.piece);
+        m_held.piece.~Piece();
+        m_held.children = nullptr;
+        m_holds_piece = 0;
+        return p;
+    }
+    /// The children of the opened piece, each child's entry with its first_band (valid once
+    /// open_state is 2, until release_children()).
+    const BucketEntry* children() const { return m_holds_piece ? nullptr : m_held.children; }
+    /// Takes `count` children (after take_piece()).
+    void set_children(std::unique_ptr<BucketEntry[]> children, uint32_t count) {
+        delete[] m_held.children;
+        m_held.children = children.release();
+        child_count = count;
+    }
+    /// Frees the children (once handed on).
+    void release_children() {
+        if (m_holds_piece) return;
+        delete[] m_held.children;
+        m_held.children = nullptr;
+        child_count = 0;
+    }
+
+private:
+    uint32_t m_holds_piece : 1 = 1;  // which of m_held is alive
+    union Held {
+        Held() {}
+        ~Held() {}
+        Piece piece;
+        BucketEntry* children;
+    } m_held;
 };
-static_assert(sizeof(PieceNode) == 64);
+static_assert(sizeof(PieceNode) == 56);
 
 /// Opens the piece once, whichever bucket asks first (run_once on its open state).
 template <class F>
@@ -286,17 +351,7 @@ void open_once(PieceNode& node, F&& open) {
 /// `waiting_count`). Releases the opened pieces' children arrays and returns their bytes.
 int64_t hand_on_children(std::vector<BucketEntry>& active,
                          std::vector<std::vector<BucketEntry>>& waiting, int band,
-                         int64_t& waiting_count);
-
-/// The rows of buckets (bands) a raster bound's sample regions overlap, clamped to the image.
-struct BandMap {
-    int cy0, bh, nby, pad_y;
-    int band(float y) const {
-        return static_cast<int>(std::floor(std::clamp((y - cy0) / bh, 0.0f, float(nby - 1))));
-    }
-    int first(const Bounds2f& r) const { return band(r.min.y - pad_y); }
-    int last(const Bounds2f& r) const { return band(r.max.y + pad_y); }
-};
+                         const BandMap& bands, int64_t& waiting_count);
 
 /// What one thread makes while splitting a band's pieces (and, in the buckets, opening them).
 struct SplitOutput {
@@ -311,7 +366,7 @@ struct SplitOutput {
     // Scratch, reused by every collect() and open() on the thread.
     std::vector<Piece> stack;
     std::vector<std::unique_ptr<Primitive>> children;
-    std::vector<OpenChild> opened;
+    std::vector<BucketEntry> opened;
 };
 
 /// Splits pieces down to the diceable leaves that reach the current band; pieces that start in
@@ -322,9 +377,9 @@ public:
     /// children nest in their bound and whose sample regions cover at most `defer_buckets`
     /// buckets wait unsplit in the bucket lists (0: none; every piece is split down to leaves).
     LeafCollector(const Scene& scene, const DiceContext& ctx, Bounds2f region, BandMap bands,
-                  std::function<Vec2i(const Bounds2f&)> columns, int defer_buckets = 0)
-        : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands),
-          m_columns(std::move(columns)), m_defer_buckets(defer_buckets) {}
+                  ColumnMap columns, int defer_buckets = 0)
+        : m_scene(scene), m_ctx(ctx), m_region(region), m_bands(bands), m_columns(columns),
+          m_defer_buckets(defer_buckets) {}
 
     /// Pieces split fewer times than this give their children to `feeder` (other threads).
     static constexpr int k_feed_depth = 12;
@@ -360,7 +415,7 @@ private:
     const DiceContext& m_ctx;
     Bounds2f m_region;
     BandMap m_bands;
-    std::function<Vec2i(const Bounds2f&)> m_columns;
+    ColumnMap m_columns;
     int m_defer_buckets;
 };
 

@@ -151,6 +151,9 @@ void expect_same_grid(const ShadedGrid& a, const ShadedGrid& b) {
     expect_same(a.raster, b.raster, "raster");
     expect_same(a.Ci, b.Ci, "Ci");
     expect_same(a.Oi, b.Oi, "Oi");
+    EXPECT_EQ(std::memcmp(&a.Ci_shared, &b.Ci_shared, sizeof(Color3f)), 0);
+    EXPECT_EQ(std::memcmp(&a.Oi_shared, &b.Oi_shared, sizeof(Color3f)), 0);
+    EXPECT_EQ(a.Ci.capacity(), b.Ci.capacity());
     expect_same(a.aov, b.aov, "aov");
     expect_same(a.band_bounds, b.band_bounds, "band_bounds");
     EXPECT_EQ(a.aov_stride, b.aov_stride);
@@ -184,7 +187,7 @@ TEST(GridPool, ARecycledGridIsShadedExactlyAsAFreshOne) {
     ASSERT_GE(lobe_r, 0);
     float lit_sum = 0.0f;
     for (int k = 0; k < first.vertex_count(); ++k)
-        lit_sum += g->aov[size_t(k) * g->aov_stride + lobe_r] + g->Ci[size_t(k)].y;
+        lit_sum += g->aov[size_t(k) * g->aov_stride + lobe_r] + g->colour(k).y;
     ASSERT_GT(lit_sum, 0.0f);
     const std::weak_ptr<DeferredLighting> lighting = g->deferred;
     const ShadedGrid* address = g.get();

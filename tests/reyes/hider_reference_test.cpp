@@ -7,7 +7,9 @@
 // the per-pixel edge test, the stratum window, samples screened several at a time, colours of
 // unlit grids taken when hit) must leave every resolved value bit for bit the same, for opaque
 // and transparent hair, surface-like grids several micropolygons wide, AOVs, a background and
-// strata counts that fill the lanes unevenly (1x1 to 7x2).
+// strata counts that fill the lanes unevenly (1x1 to 7x2), and grids that store one colour or
+// opacity for all their vertices (ShadedGrid::Ci_shared, Oi_shared), which must resolve bit for
+// bit as their copies with the value repeated per vertex.
 #include "reyes/hider.h"
 #include "reyes/util/hash.h"
 
@@ -24,9 +26,12 @@ namespace {
 
 /// Grids nu x nv through [x0, x1) x [y0, y1): ribbons (nu = 2, thin, long) or patches (nu = 5,
 /// a few pixels a micropolygon), some transparent, random depths with slopes, some degenerate
-/// micropolygons (coincident vertices), with colours and AOVs.
+/// micropolygons (coincident vertices), with colours and AOVs. With `shared`, every second grid
+/// stores one colour for all its vertices, the other ribbons one per row, and every second
+/// transparent grid one opacity.
 std::vector<std::unique_ptr<ShadedGrid>> grids(int count, uint64_t seed, float x0, float y0,
-                                               float x1, float y1, int aov_stride) {
+                                               float x1, float y1, int aov_stride,
+                                               bool shared = false) {
     Pcg32 rng(seed);
     std::vector<std::unique_ptr<ShadedGrid>> out;
     for (int n = 0; n < count; ++n) {
@@ -59,6 +64,19 @@ std::vector<std::unique_ptr<ShadedGrid>> grids(int count, uint64_t seed, float x
                 g->Oi.push_back(v % 5 == 0 ? Color3f(1.0f)
                                            : Color3f(0.2f + 0.7f * rng.next_float()));
         }
+        if (shared && n % 2 == 0) {
+            g->Ci_shared = g->Ci[nvert / 2];
+            g->Ci.clear();
+        } else if (shared && g->nu == 2) {
+            // A ribbon lit along its centre line: one colour per row.
+            for (int j = 0; j < g->nv; ++j) g->Ci[size_t(j)] = g->Ci[size_t(2 * j + 1)];
+            g->Ci.resize(size_t(g->nv));
+            g->colour_shift = 1;
+        }
+        if (shared && !g->opaque && n % 4 < 2) {
+            g->Oi_shared = Color3f(0.2f + 0.7f * rng.next_float(), 0.5f, 0.3f);
+            g->Oi.clear();
+        }
         g->aov_stride = aov_stride;
         for (size_t v = 0; v < nvert * size_t(aov_stride); ++v) g->aov.push_back(rng.next_float());
         g->zmin = z;
@@ -66,6 +84,25 @@ std::vector<std::unique_ptr<ShadedGrid>> grids(int count, uint64_t seed, float x
         out.push_back(std::move(g));
     }
     return out;
+}
+
+/// A vertex's colour and opacity by the definition of ShadedGrid.
+Color3f colour(const ShadedGrid& g, int v) {
+    return g.Ci.empty() ? g.Ci_shared : g.Ci[size_t(v) >> g.colour_shift];
+}
+Color3f opacity(const ShadedGrid& g, int v) { return g.Oi.empty() ? g.Oi_shared : g.Oi[size_t(v)]; }
+
+/// A copy of `g` with its shared colour and opacity repeated per vertex.
+std::unique_ptr<ShadedGrid> expanded(const ShadedGrid& g) {
+    auto e = std::make_unique<ShadedGrid>(g);
+    const int n = g.nu * g.nv;
+    e->Ci.clear(), e->Oi.clear();
+    for (int v = 0; v < n; ++v) e->Ci.push_back(colour(g, v));
+    if (!g.opaque)
+        for (int v = 0; v < n; ++v) e->Oi.push_back(opacity(g, v));
+    e->colour_shift = 0;
+    e->Ci_shared = Color3f(-1.0f), e->Oi_shared = Color3f(-1.0f);  // must not be read
+    return e;
 }
 
 /// The plain hider: the resolved R G B A + AOV values of every sample of the region, in the
@@ -196,7 +233,8 @@ private:
         const float z = l[0] * g.raster[v[0]].z + l[1] * g.raster[v[1]].z + l[2] * g.raster[v[2]].z;
         if (!(z >= m_hs.near_clip && z <= m_hs.far_clip) || z >= m_z[size_t(si)]) return;
         const Color3f Oi =
-            g.opaque ? Color3f(1.0f) : l[0] * g.Oi[v[0]] + l[1] * g.Oi[v[1]] + l[2] * g.Oi[v[2]];
+            g.opaque ? Color3f(1.0f)
+                     : l[0] * opacity(g, v[0]) + l[1] * opacity(g, v[1]) + l[2] * opacity(g, v[2]);
         const Hit hit{&g, {v[0], v[1], v[2]}, {l[0], l[1], l[2]}};
         if (g.opaque || (Oi.x >= 1.0f && Oi.y >= 1.0f && Oi.z >= 1.0f)) {
             m_z[size_t(si)] = z;
@@ -208,7 +246,8 @@ private:
     // Ci into dst[0..2], the AOVs into dst[4..]; dst[3] is left alone.
     void interpolate(const Hit& h, float* dst) const {
         const ShadedGrid& g = *h.grid;
-        const Color3f Ci = h.l[0] * g.Ci[h.v[0]] + h.l[1] * g.Ci[h.v[1]] + h.l[2] * g.Ci[h.v[2]];
+        const Color3f Ci = h.l[0] * colour(g, h.v[0]) + h.l[1] * colour(g, h.v[1]) +
+                           h.l[2] * colour(g, h.v[2]);
         dst[0] = Ci.x, dst[1] = Ci.y, dst[2] = Ci.z;
         const int gs = g.aov_stride;
         for (int k = 0; k < gs; ++k)
@@ -228,12 +267,15 @@ private:
 struct Case {
     int sx, sy, count, aovs;
     bool background;
+    bool shared = false;
 };
 
 TEST(HiderReference, EveryResolvedSampleEqualsThePlainHiderBitForBit) {
-    const Case cases[] = {{4, 4, 150, 0, false}, {4, 4, 100, 0, true}, {1, 1, 120, 2, false},
-                          {3, 2, 200, 0, true},  {5, 3, 150, 3, false}, {7, 2, 150, 0, false},
-                          {2, 5, 250, 1, true}};
+    // The last two with shared colours and opacities and colours per row.
+    const Case cases[] = {{4, 4, 150, 0, false},      {4, 4, 100, 0, true},  {1, 1, 120, 2, false},
+                          {3, 2, 200, 0, true},       {5, 3, 150, 3, false}, {7, 2, 150, 0, false},
+                          {2, 5, 250, 1, true},       {4, 4, 150, 0, false, true},
+                          {3, 2, 200, 2, true, true}};
     int round = 0;
     for (const Case& c : cases) {
         ++round;
@@ -256,7 +298,7 @@ TEST(HiderReference, EveryResolvedSampleEqualsThePlainHiderBitForBit) {
         }
         h.reset(x0, y0, x1, y1);
         const auto gs = grids(c.count, 1000 + uint64_t(round), x0 - 3.0f, y0 - 3.0f, x1 + 3.0f,
-                              y1 + 3.0f, c.aovs);
+                              y1 + 3.0f, c.aovs, c.shared);
         ReferenceHider ref(h, hs);
         // Nearest first, as the bucket loop hands them, so the depth early-outs fire.
         std::vector<size_t> order(gs.size());
@@ -287,6 +329,45 @@ TEST(HiderReference, EveryResolvedSampleEqualsThePlainHiderBitForBit) {
         EXPECT_GT(empty, 0) << round;
         EXPECT_GT(blended, 0) << round;
     }
+}
+
+TEST(HiderReference, SharedColoursResolveAsTheirPerVertexCopies) {
+    // The hider reads a shared colour (or a row's) with the same sum of products as per-vertex
+    // colours (w0 c + w1 c + w2 c, which need not round to c): the same values bit for bit.
+    HiderSettings hs;
+    hs.samples_x = hs.samples_y = 4;
+    hs.seed = 5;
+    hs.aov_floats = 1;
+    const int x0 = 10, y0 = 20, x1 = 30, y1 = 36;
+    const auto shared = grids(200, 77, x0 - 3.0f, y0 - 3.0f, x1 + 3.0f, y1 + 3.0f, 1, true);
+    int stored_once = 0, per_row = 0;
+    std::vector<std::unique_ptr<ShadedGrid>> copies;
+    for (const auto& g : shared) {
+        stored_once += g->Ci.empty() + g->Oi.empty() * !g->opaque;
+        per_row += g->colour_shift;
+        copies.push_back(expanded(*g));
+    }
+    ASSERT_GT(stored_once, 100);
+    ASSERT_GE(per_row, 40);
+    BucketHider a(hs, x0, y0, x1, y1), b(hs, x0, y0, x1, y1);
+    for (size_t k = 0; k < shared.size(); ++k) {
+        a.sample(*shared[k], k);
+        b.sample(*copies[k], k);
+    }
+    a.resolve();
+    b.resolve();
+    int blended = 0;
+    for (int py = y0; py < y1; ++py)
+        for (int px = x0; px < x1; ++px)
+            for (int s = 0; s < a.samples_per_pixel(); ++s) {
+                ASSERT_EQ(std::memcmp(a.sample_value(px, py, s), b.sample_value(px, py, s),
+                                      sizeof(float) * size_t(a.channels())),
+                          0)
+                    << px << "," << py << " sample " << s;
+                const float alpha = a.sample_value(px, py, s)[3];
+                blended += alpha > 0.0f && alpha < 1.0f;
+            }
+    EXPECT_GT(blended, 0);
 }
 
 }  // namespace

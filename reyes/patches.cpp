@@ -107,23 +107,52 @@ std::unique_ptr<Primitive> make_patch(std::shared_ptr<const Attributes> attribut
                                  P && P->components == 3 ? P->element_count() : 0);
         return nullptr;
     }
-    for (size_t i = 0; i < n; ++i)
-        if (!is_finite(P->vec3(i))) {
-            if (error) *error = fmt::format("Patch: point {} is not finite", i);
-            return nullptr;
-        }
     VariableLayout layout;
     layout.vertex.resize(n);
     for (size_t i = 0; i < n; ++i) layout.vertex[i] = static_cast<int>(i);
+    return make_patch(std::move(attributes), id, bicubic, ubasis, vbasis, primvars, layout, error);
+}
+
+std::unique_ptr<Primitive> make_patch(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                                      bool bicubic, const CubicBasis& ubasis,
+                                      const CubicBasis& vbasis, const PrimvarList& primvars,
+                                      const VariableLayout& layout, std::string* error) {
+    const size_t n = bicubic ? 16 : 4;
+    const PrimvarData* P = find_primvar(primvars, "P");
+    if (!P || P->components != 3 || layout.vertex.size() != n) {
+        if (error)
+            *error = fmt::format("Patch \"{}\" needs {} vertex points P, got {}",
+                                 bicubic ? "bicubic" : "bilinear", n,
+                                 P && P->components == 3 ? layout.vertex.size() : 0);
+        return nullptr;
+    }
+    // The patch's own control points, in layout order (u fastest).
+    std::vector<float> pv(3 * n);
+    for (size_t i = 0; i < n; ++i) {
+        const int e = layout.vertex[i];
+        if (e < 0 || size_t(e) >= P->element_count()) {
+            if (error)
+                *error = fmt::format("Patch: control point {} is outside the {} points P", e,
+                                     P->element_count());
+            return nullptr;
+        }
+        const Vec3f p = P->vec3(size_t(e));
+        if (!is_finite(p)) {
+            if (error) *error = fmt::format("Patch: point {} is not finite", e);
+            return nullptr;
+        }
+        pv[3 * i] = p.x, pv[3 * i + 1] = p.y, pv[3 * i + 2] = p.z;
+    }
     std::string var_error;
     SurfaceVariables vars = make_surface_variables(primvars, layout, &var_error);
     if (error) *error = var_error;
 
     std::unique_ptr<ParametricSurface> patch;
+    auto point = [&](int i) { return Vec3f(pv[3 * i], pv[3 * i + 1], pv[3 * i + 2]); };
     if (!bicubic) {
         patch = std::make_unique<BilinearPatch>(
             std::move(attributes), id,
-            std::array<Vec3f, 4>{P->vec3(0), P->vec3(1), P->vec3(2), P->vec3(3)});
+            std::array<Vec3f, 4>{point(0), point(1), point(2), point(3)});
     } else {
         const auto cu = to_bezier_matrix(ubasis.m), cv = to_bezier_matrix(vbasis.m);
         // Converts 16 elements (u fastest) of `stride` floats to Bezier in place.
@@ -134,9 +163,8 @@ std::unique_ptr<Primitive> make_patch(std::shared_ptr<const Attributes> attribut
                 convert_controls(cv, values + i * components, 4 * components, components);
         };
         auto net = std::make_shared<std::array<Vec3f, 16>>();
-        std::vector<float> pv(P->values.begin(), P->values.end());
         to_bezier(pv.data(), 3);
-        for (int i = 0; i < 16; ++i) (*net)[i] = Vec3f(pv[3 * i], pv[3 * i + 1], pv[3 * i + 2]);
+        for (int i = 0; i < 16; ++i) (*net)[i] = point(i);
         for (SurfaceVariable& var : vars)
             if (var.mode == SurfaceVariable::Mode::bezier) to_bezier(var.values.data(), var.components);
         patch = std::make_unique<BicubicPatch>(std::move(attributes), id, std::move(net));

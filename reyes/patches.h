@@ -3,7 +3,8 @@
 // into its tensor-product Bezier control net once (Q = inverse(B_bezier) B P along u, then v), so
 // evaluation is Bernstein form and a split piece's bound is the box of its own Bezier sub-net
 // (found by blossoming the restriction to the piece's [u0,u1] x [v0,v1]): both are convex-hull
-// bounds, hence conservative. Polygons reuse the bilinear patch for each triangle and quad.
+// bounds, hence conservative. Polygons reuse the bilinear patch for each triangle and quad, and
+// a PatchMesh (patch_mesh.h) becomes one of these patches per mesh face.
 #pragma once
 
 #include "reyes/basis.h"
@@ -56,5 +57,15 @@ std::unique_ptr<Primitive> make_patch(std::shared_ptr<const Attributes> attribut
                                       bool bicubic, const CubicBasis& ubasis,
                                       const CubicBasis& vbasis, const PrimvarList& primvars,
                                       std::string* error);
+
+/// One patch whose control points are elements of a larger vertex array (a patch of a PatchMesh,
+/// patch_mesh.h): `layout.vertex` picks the 4 or 16 elements (u fastest) of P and of every vertex
+/// variable, `layout.uniform`, `.varying` and `.facevarying` the patch's elements of those
+/// classes. The same construction as the 4- or 16-point make_patch (bit-identical for the
+/// identity layout). Returns nullptr and sets *error when P is missing or an index is outside it.
+std::unique_ptr<Primitive> make_patch(std::shared_ptr<const Attributes> attributes, uint64_t id,
+                                      bool bicubic, const CubicBasis& ubasis,
+                                      const CubicBasis& vbasis, const PrimvarList& primvars,
+                                      const VariableLayout& layout, std::string* error);
 
 }  // namespace tress

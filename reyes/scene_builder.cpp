@@ -174,14 +174,19 @@ void SceneBuilder::handle(const rib::Request& r) {
         else m_reader.read_file(path, *this);
         return;
     }
+    if (r.name == "TrimCurve") {
+        warn_once(r, r.name, "TrimCurve is not supported and is ignored: NuPatch surfaces render "
+                             "untrimmed");
+        return;
+    }
     static const char* const k_ignored[] = {
         "Atmosphere", "Displacement", "Interior", "Exterior", "Imager", "Integrator", "Pattern",
         "DisplayFilter", "SampleFilter", "Hider", "PixelVariance", "DepthOfField", "Shutter",
         "Quantize", "ShadingInterpolation", "Detail", "DetailRange", "GeometricApproximation",
         "Bound", "ErrorHandler", "MakeTexture", "MakeShadow", "MakeLatLongEnvironment",
-        "MakeCubeFaceEnvironment", "Camera", "Resource", "version", "Procedural", "TrimCurve",
-        "PatchMesh", "NuPatch", "Points", "Blobby", "Geometry", "ObjectInstance", "Skew",
-        "Perspective", "HierarchicalSubdivisionMesh", "RelativeDetail", "ArchiveRecord"};
+        "MakeCubeFaceEnvironment", "Camera", "Resource", "version", "Procedural", "Points",
+        "Blobby", "Geometry", "ObjectInstance", "Skew", "Perspective",
+        "HierarchicalSubdivisionMesh", "RelativeDetail", "ArchiveRecord"};
     for (const char* name : k_ignored)
         if (r.name == name) {
             if (r.name != "version" && r.name != "ArchiveRecord")

@@ -66,7 +66,8 @@ private:
     void add_curves(const rib::Request& r);
     void add_quadric(const rib::Request& r);
     void add_polygons(const rib::Request& r);
-    void add_patch(const rib::Request& r);
+    void add_patch(const rib::Request& r);  // Patch and PatchMesh
+    void add_nupatch(const rib::Request& r);
     void add_subdivision(const rib::Request& r);
     /// Converts the request's primitive variables to render space (P, N, vectors) with Cs/Os
     /// defaults from the graphics state. Returns false (with an error) on a malformed one. With

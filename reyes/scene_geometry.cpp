@@ -1,6 +1,9 @@
 // The geometry requests of the scene builder: primitive variables to render space, and one
-// factory call per RIB primitive (curves.h, quadrics.h, polygons.h, patches.h, subdiv.h).
+// factory call per RIB primitive (curves.h, quadrics.h, polygons.h, patches.h, patch_mesh.h,
+// nurbs.h, subdiv.h).
 #include "reyes/curves.h"
+#include "reyes/nurbs.h"
+#include "reyes/patch_mesh.h"
 #include "reyes/patches.h"
 #include "reyes/polygons.h"
 #include "reyes/quadrics.h"
@@ -129,7 +132,8 @@ bool SceneBuilder::handle_geometry(const rib::Request& r) {
     const bool known = n == "Curves" || n == "Sphere" || n == "Disk" || n == "Cylinder" ||
                        n == "Cone" || n == "Paraboloid" || n == "Hyperboloid" || n == "Torus" ||
                        n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" ||
-                       n == "PointsGeneralPolygons" || n == "Patch" || n == "SubdivisionMesh";
+                       n == "PointsGeneralPolygons" || n == "Patch" || n == "PatchMesh" ||
+                       n == "NuPatch" || n == "SubdivisionMesh";
     if (!known) return false;
     for (const rib::Param& p : r.params.all()) p.used = true;
     if (!m_in_world) {
@@ -141,7 +145,8 @@ bool SceneBuilder::handle_geometry(const rib::Request& r) {
     if (n == "Curves") add_curves(r);
     else if (n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" || n == "PointsGeneralPolygons")
         add_polygons(r);
-    else if (n == "Patch") add_patch(r);
+    else if (n == "Patch" || n == "PatchMesh") add_patch(r);
+    else if (n == "NuPatch") add_nupatch(r);
     else if (n == "SubdivisionMesh") add_subdivision(r);
     else add_quadric(r);
     return true;
@@ -260,16 +265,111 @@ void SceneBuilder::add_polygons(const rib::Request& r) {
     for (auto& p : out) add_primitive(std::move(p));
 }
 
+void SceneBuilder::add_nupatch(const rib::Request& r) {
+    // nu uorder uknot umin umax nv vorder vknot vmin vmax (the parser checked the counts).
+    NurbsDesc d;
+    auto knots = [&](int k) {
+        return std::vector<float>(r.args[k].numbers.begin(), r.args[k].numbers.end());
+    };
+    d.nu = static_cast<int>(r.args[0].number());
+    d.uorder = static_cast<int>(r.args[1].number());
+    d.uknot = knots(2);
+    d.umin = r.args[3].number();
+    d.umax = r.args[4].number();
+    d.nv = static_cast<int>(r.args[5].number());
+    d.vorder = static_cast<int>(r.args[6].number());
+    d.vknot = knots(7);
+    d.vmin = r.args[8].number();
+    d.vmax = r.args[9].number();
+    if (const std::optional<NurbsError> e = check_nurbs(d)) {
+        m_diag.error(r.args[size_t(e->arg)].loc, r.name, e->message);
+        return;
+    }
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true)) return;
+    // primvars() divided Pw by its weights; the surface needs them back (render space is an
+    // affine image of object space, so w * transform(p / w) is the transformed hpoint).
+    const PrimvarData* P = find_primvar(pvs, "P");
+    const rib::Param* pw = r.params.find("Pw");
+    if (pw && pw->decl.type != rib::ValueType::hpoint) pw = nullptr;
+    std::vector<Vec4f> hw(P->element_count());
+    for (size_t i = 0; i < hw.size(); ++i) {
+        const float w = pw && pw->floats.size() == 4 * hw.size() ? pw->floats[4 * i + 3] : 1.0f;
+        if (!(w > 0.0f)) {
+            m_diag.error(pw->loc, r.name,
+                         fmt::format("\"Pw\" point {} has weight {}; weights must be positive",
+                                     i, w));
+            return;
+        }
+        hw[i] = Vec4f(P->vec3(i) * w, w);
+    }
+    add_area_light_geometry(r);  // first: it makes this geometry the emitter
+    std::vector<std::unique_ptr<Primitive>> out;
+    std::string err;
+    const bool ok = make_nurbs_patches(attributes(r), d, hw, pvs,
+                                       [this] { return next_id(); }, out, &err);
+    if (!err.empty()) {
+        if (ok) warning(r, err);
+        else error(r, err);
+    }
+    for (auto& p : out) add_primitive(std::move(p));
+}
+
 void SceneBuilder::add_patch(const rib::Request& r) {
+    // Patch and PatchMesh share the type check, primvars and area-light hook (the parser has
+    // checked PatchMesh's type, wraps, counts and steps; make_patch_mesh checks them again).
     const std::string& type = r.args[0].string();
     if (type != "bilinear" && type != "bicubic") {
         error(r, fmt::format("patch type \"{}\" must be \"bilinear\" or \"bicubic\"", type));
         return;
     }
+    // A height field gives "Pz" alone (RISpec 3.2 §5.3.1): control point (i, j) of an nu x nv
+    // net is at object-space x = i / (nu - 1), y = j / (nv - 1), z = its height.
+    const bool heights = !r.params.find("P") && !r.params.find("Pw") && r.params.find("Pz");
     PrimvarList pvs;
-    if (!primvars(r, pvs, true)) return;
+    if (!primvars(r, pvs, !heights)) return;
+    if (heights) {
+        const bool mesh = r.name == "PatchMesh";
+        const int nu = mesh ? static_cast<int>(r.args[1].number()) : type == "bicubic" ? 4 : 2;
+        const int nv = mesh ? static_cast<int>(r.args[3].number()) : nu;
+        const PrimvarData* pz = find_primvar(pvs, "Pz");
+        if (!pz || pz->components != 1 || pz->element_count() != size_t(nu) * size_t(nv) ||
+            nu < 2 || nv < 2) {
+            error(r, fmt::format("\"Pz\" needs {} x {} heights", nu, nv));
+            return;
+        }
+        PrimvarData P{"P", Interp::vertex, 3, {}};
+        P.values.reserve(3 * pz->values.size());
+        for (int j = 0; j < nv; ++j)
+            for (int i = 0; i < nu; ++i) {
+                const Vec3f q = transform_point(state().ctm, Vec3f(float(i) / float(nu - 1),
+                                                                   float(j) / float(nv - 1),
+                                                                   pz->values[size_t(j) * nu + i]));
+                P.values.insert(P.values.end(), {q.x, q.y, q.z});
+            }
+        pvs.push_back(std::move(P));
+    }
     add_area_light_geometry(r);  // first: it makes this geometry the emitter
     std::string err;
+    if (r.name == "PatchMesh") {
+        PatchMeshDesc d;
+        d.bicubic = type == "bicubic";
+        d.nu = static_cast<int>(r.args[1].number());
+        d.uperiodic = r.args[2].string() == "periodic";
+        d.nv = static_cast<int>(r.args[3].number());
+        d.vperiodic = r.args[4].string() == "periodic";
+        d.ubasis = state().ubasis;
+        d.vbasis = state().vbasis;
+        std::vector<std::unique_ptr<Primitive>> out;
+        const bool ok =
+            make_patch_mesh(attributes(r), d, pvs, [this] { return next_id(); }, out, &err);
+        if (!err.empty()) {
+            if (ok) warning(r, err);
+            else error(r, err);
+        }
+        for (auto& p : out) add_primitive(std::move(p));
+        return;
+    }
     auto p = make_patch(attributes(r), next_id(), type == "bicubic", state().ubasis, state().vbasis, pvs, &err);
     if (!p) {
         error(r, err.empty() ? "the patch is empty" : err);

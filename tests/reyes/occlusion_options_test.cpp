@@ -3,36 +3,22 @@
 // parameter's name that stops the load and keeps the default, and the parsed options change the
 // occlusion scene built with them (linear chords instead of Bezier segments, the rate reported),
 // also the one a render builds.
-#include "reyes/render.h"
-#include "reyes/scene_builder.h"
-#include "reyes/util/stats.h"
-
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
 
+#include "reyes/render.h"
+#include "reyes/scene_builder.h"
+#include "reyes/util/stats.h"
+#include "support/render_helpers.h"
+
 namespace tress {
 namespace {
 
-struct Loaded {
-    bool ok;
-    Scene scene;
-    std::vector<std::string> messages;
-};
-
-Loaded load(const std::string& rib) {
-    Loaded l;
-    Diagnostics diag;
-    diag.set_print(false);
-    l.ok = load_scene_string(rib, "t.rib", SceneOverrides{}, diag, l.scene);
-    for (const Diagnostic& d : diag.all()) l.messages.push_back(d.str());
-    return l;
-}
-
-Loaded load_option(const std::string& params) {
-    return load("Option \"tress\" " + params + "\nWorldBegin\nWorldEnd\n");
+test::LoadedRib load_option(const std::string& params) {
+    return test::load_rib("Option \"tress\" " + params + "\nWorldBegin\nWorldEnd\n");
 }
 
 void expect_default(const OcclusionBuildOptions& o) {
@@ -44,7 +30,7 @@ void expect_default(const OcclusionBuildOptions& o) {
 }
 
 TEST(OcclusionOptions, DefaultsWithoutTheOption) {
-    const Loaded l = load("WorldBegin\nWorldEnd\n");
+    const test::LoadedRib l = test::load_rib("WorldBegin\nWorldEnd\n");
     ASSERT_TRUE(l.ok);
     expect_default(l.scene.options.occlusion);
     EXPECT_EQ(l.scene.options.occlusion.curves, CurveOccluders::bezier);
@@ -52,7 +38,7 @@ TEST(OcclusionOptions, DefaultsWithoutTheOption) {
 }
 
 TEST(OcclusionOptions, EveryParameterLands) {
-    const Loaded l = load_option(
+    const test::LoadedRib l = load_option(
         "\"string occlusioncurves\" \"linear\" \"int occlusionbezierrate\" 8 "
         "\"float occlusionchordtolerance\" 0.5 \"string occlusionquality\" \"high\"");
     ASSERT_TRUE(l.ok);
@@ -63,8 +49,9 @@ TEST(OcclusionOptions, EveryParameterLands) {
     EXPECT_EQ(o.chord_tolerance, 0.5f);
     EXPECT_EQ(o.quality, OcclusionBuildQuality::high);
     // Rate 0 (per segment) and the other names.
-    const Loaded m = load_option("\"int occlusionbezierrate\" 0 \"string occlusioncurves\" "
-                                 "\"bezier\" \"string occlusionquality\" \"low\"");
+    const test::LoadedRib m = load_option(
+        "\"int occlusionbezierrate\" 0 \"string occlusioncurves\" "
+        "\"bezier\" \"string occlusionquality\" \"low\"");
     ASSERT_TRUE(m.ok);
     EXPECT_EQ(m.scene.options.occlusion.bezier_rate, 0);
     EXPECT_EQ(m.scene.options.occlusion.curves, CurveOccluders::bezier);
@@ -109,14 +96,14 @@ TEST(OcclusionOptions, BadValuesAreLocatedErrorsThatKeepTheDefault) {
          "t.rib:1:16: error: \"occlusionchordtolerance\" must be one number [Option]"},
     };
     for (const Case& c : cases) {
-        const Loaded l = load_option(c.params);
+        const test::LoadedRib l = load_option(c.params);
         EXPECT_FALSE(l.ok) << c.params;
         ASSERT_EQ(l.messages.size(), 1u) << c.params;
         EXPECT_EQ(l.messages[0], c.message);
         expect_default(l.scene.options.occlusion);
     }
     // The error names the parameter where it is, not the request: the second parameter here.
-    const Loaded second =
+    const test::LoadedRib second =
         load_option("\"int occlusionbezierrate\" 4 \"float occlusionchordtolerance\" 0");
     ASSERT_EQ(second.messages.size(), 1u);
     EXPECT_EQ(second.messages[0].rfind("t.rib:1:44: error: occlusionchordtolerance 0", 0), 0u)
@@ -126,10 +113,11 @@ TEST(OcclusionOptions, BadValuesAreLocatedErrorsThatKeepTheDefault) {
 
 // Two bent strands as Bezier curves; built with the scene's options.
 std::unique_ptr<OcclusionScene> build_with(const std::string& params, OcclusionBuildOptions* out) {
-    const Loaded l = load("Option \"tress\" " + params +
-                          "\nWorldBegin\nCurves \"cubic\" [4 4] \"nonperiodic\" \"P\" "
-                          "[0 0 0  1 2 0  2 -2 0  3 0 0   0 0 1  1 3 1  2 -3 1  3 0 1] "
-                          "\"constantwidth\" [0.05]\nWorldEnd\n");
+    const test::LoadedRib l =
+        test::load_rib("Option \"tress\" " + params +
+                       "\nWorldBegin\nCurves \"cubic\" [4 4] \"nonperiodic\" \"P\" "
+                       "[0 0 0  1 2 0  2 -2 0  3 0 0   0 0 1  1 3 1  2 -3 1  3 0 1] "
+                       "\"constantwidth\" [0.05]\nWorldEnd\n");
     EXPECT_TRUE(l.ok);
     for (const std::string& m : l.messages) ADD_FAILURE() << m;
     *out = l.scene.options.occlusion;
@@ -171,14 +159,15 @@ int64_t stat(const std::string& name) {
 // linear chords appear in its statistics only when the RIB asks for them.
 TEST(OcclusionOptions, TheRenderBuildsWithTheSceneOptions) {
     auto chords_made = [](const std::string& option) {
-        const Loaded l = load(option +
-                              "Format 16 16 1\nProjection \"perspective\" \"fov\" 40\n"
-                              "Translate 0 0 6\nWorldBegin\n"
-                              "AttributeBegin\nTranslate 0 0 -2\nLight \"PxrRectLight\" \"key\"\n"
-                              "AttributeEnd\n"
-                              "Bxdf \"hair\" \"h\"\n"
-                              "Curves \"cubic\" [4] \"nonperiodic\" \"P\" [-1 0 0 -0.3 1 0 0.3 -1 0 1 0 0] "
-                              "\"constantwidth\" [0.05]\nWorldEnd\n");
+        const test::LoadedRib l = test::load_rib(
+            option +
+            "Format 16 16 1\nProjection \"perspective\" \"fov\" 40\n"
+            "Translate 0 0 6\nWorldBegin\n"
+            "AttributeBegin\nTranslate 0 0 -2\nLight \"PxrRectLight\" \"key\"\n"
+            "AttributeEnd\n"
+            "Bxdf \"hair\" \"h\"\n"
+            "Curves \"cubic\" [4] \"nonperiodic\" \"P\" [-1 0 0 -0.3 1 0 0.3 -1 0 1 0 0] "
+            "\"constantwidth\" [0.05]\nWorldEnd\n");
         EXPECT_TRUE(l.ok);
         for (const std::string& m : l.messages) ADD_FAILURE() << m;
         const int64_t before = stat("occlusion/linear curve chords");

@@ -10,8 +10,26 @@
 
 #include <cstring>
 #include <string>
+#include <vector>
 
 namespace tress::test {
+
+/// A RIB string loaded without printing: whether it loaded, the scene and each diagnostic as
+/// printed (`file:line:col: error: ... [Request]`).
+struct LoadedRib {
+    bool ok = false;
+    Scene scene;
+    std::vector<std::string> messages;
+};
+
+inline LoadedRib load_rib(const std::string& rib, const std::string& name = "t.rib") {
+    LoadedRib l;
+    Diagnostics diag;
+    diag.set_print(false);
+    l.ok = load_scene_string(rib, name, SceneOverrides{}, diag, l.scene);
+    for (const Diagnostic& d : diag.all()) l.messages.push_back(d.str());
+    return l;
+}
 
 /// Renders the RIB with the given settings (the scene loaded with `overrides`).
 inline Image render_rib_with(const std::string& rib, const RenderSettings& settings,

@@ -140,6 +140,9 @@ Image render(const Scene& scene, const RenderSettings& settings) {
         is.seed = options.seed;
         is.samples_override = options.light_samples_override;
         is.shadow_roulette = options.shadow_roulette;
+        is.batching = settings.ray_batching;
+        is.mis_pilot = settings.mis_pilot;
+        is.shared_mis_pilot = settings.shared_mis_pilot;
         integrator = std::make_unique<Integrator>(scene.lights, occlusion.get(), is);
         sctx.integrator = integrator.get();
     }

@@ -21,6 +21,7 @@
 
 #include "reyes/image.h"
 #include "reyes/scene.h"
+#include "shading/integrator.h"
 
 #include <functional>
 
@@ -40,6 +41,13 @@ struct RenderSettings {
     /// split down to leaves before the buckets, the pipeline before; the image is the same).
     int defer_piece_buckets = k_default_defer_piece_buckets;
     static constexpr int k_default_defer_piece_buckets = 32;
+    /// Tests and benchmarks: how shadow rays reach Embree (IntegratorSettings::batching; the
+    /// image is the same), and the mis pilot on, or off for session 2's fixed split, and shared
+    /// by grids of one cell, or run per grid (IntegratorSettings::mis_pilot, shared_mis_pilot).
+    /// The occlusion scene's build options are the scene's (RenderOptions::occlusion).
+    RayBatching ray_batching = RayBatching::grid;
+    bool mis_pilot = true;
+    bool shared_mis_pilot = true;
 };
 
 /// Renders the scene's camera view; the image has R, G, B, A and the scene's AOV channels, the

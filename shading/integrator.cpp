@@ -116,24 +116,9 @@ const char* to_string(Strategy s) {
     return "?";
 }
 
-namespace {
-std::atomic<int> s_batching_override{-1};
-std::atomic<bool> s_pilot{true};
-}  // namespace
-
-void Integrator::override_mis_pilot(bool enabled) { s_pilot.store(enabled); }
-
-void Integrator::override_batching(std::optional<RayBatching> batching) {
-    s_batching_override.store(batching ? static_cast<int>(*batching) : -1);
-}
-
 Integrator::Integrator(const LightList& lights, const OcclusionScene* occlusion,
                        IntegratorSettings settings)
-    : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {
-    const int forced = s_batching_override.load();
-    if (forced >= 0) m_settings.batching = static_cast<RayBatching>(forced);
-    m_pilot = s_pilot.load();
-}
+    : m_lights(lights), m_occlusion(occlusion), m_settings(settings) {}
 
 void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b,
                                std::vector<MisAllocation>& splits) const {

@@ -65,6 +65,13 @@ struct IntegratorSettings {
     /// traced with probability luminance / threshold and weighted by its inverse; 0: off.
     /// Option "tress" "float shadowroulette".
     float shadow_roulette = 0.0f;
+    /// Tests and benchmarks (RenderSettings::mis_pilot): false gives mis the scene's split (n_L
+    /// light + n_B BSDF samples, compensated table), i.e. session 2's estimator.
+    bool mis_pilot = true;
+    /// Tests and benchmarks (RenderSettings::shared_mis_pilot): false runs the session-4 mis
+    /// pilot on each grid's own vertices instead of the pilots shared by grids of the same cell
+    /// (shading/mis.h, "Shared pilot").
+    bool shared_mis_pilot = true;
 };
 
 /// What one lit material is.
@@ -105,18 +112,6 @@ class Integrator {
 public:
     Integrator(const LightList& lights, const OcclusionScene* occlusion, IntegratorSettings settings);
 
-    /// Benchmarks only: every Integrator constructed from now on uses `batching` instead of its
-    /// settings' (nullopt: the settings again). A process-wide switch; not for renders in flight.
-    static void override_batching(std::optional<RayBatching> batching);
-    /// Tests and benchmarks only: false makes every Integrator constructed from now on use the
-    /// scene's split (n_L light + n_B BSDF samples, compensated table) under mis, i.e. session 2's
-    /// estimator, for before/after comparisons in one process. Process-wide; default true.
-    static void override_mis_pilot(bool enabled);
-    /// Benchmarks and tests only: false makes every Integrator constructed from now on run the
-    /// session-4 mis pilot on each grid's own vertices instead of the pilots shared by grids of
-    /// the same cell (shading/mis.h, "Shared pilot"). Process-wide; default true.
-    static void override_pilot_sharing(bool shared);
-
     Strategy strategy() const { return m_settings.strategy; }
     /// Writes Ci (outgoing radiance towards wo) for every vertex, and the AOVs of `layout` into
     /// aov[vertex * layout.stride + offset].
@@ -147,7 +142,6 @@ public:
 
 private:
     struct Work;
-    static bool pilot_sharing_default();
     /// choose_splits() without its timer (shade() times the whole batch).
     void pick_splits(const LitMaterial& material, const ShadingBatch& batch,
                      std::vector<MisAllocation>& splits) const;
@@ -175,8 +169,6 @@ private:
     const LightList& m_lights;
     const OcclusionScene* m_occlusion;
     IntegratorSettings m_settings;
-    bool m_pilot = true;
-    bool m_shared_pilot = pilot_sharing_default();
     /// The shared mis pilots, one per key, each computed once from its key (shading/mis.h).
     std::shared_ptr<SharedPilots> m_pilots = std::make_shared<SharedPilots>();
 };

@@ -3,7 +3,7 @@
 // that are independent of the estimate's. By default the pilot is shared by the grids of one
 // cell (PilotKey: light, budget, material, octahedral cells of the frame and view directions,
 // and for local lights of the position) and run once from the key alone; the session-4 pilot on
-// each grid's own vertices stays for the benchmark's comparison (override_pilot_sharing).
+// each grid's own vertices stays for the benchmark's comparison (IntegratorSettings::shared_mis_pilot).
 #include "shading/integrator.h"
 
 #include "lights/environment.h"
@@ -198,13 +198,6 @@ MisAllocation run_shared_pilot(const PilotKey& k, const Light& light, uint64_t s
 
 }  // namespace
 
-namespace {
-std::atomic<bool> s_pilot_sharing{true};
-}  // namespace
-
-bool Integrator::pilot_sharing_default() { return s_pilot_sharing.load(); }
-void Integrator::override_pilot_sharing(bool shared) { s_pilot_sharing.store(shared); }
-
 void Integrator::pick_splits(const LitMaterial& m, const ShadingBatch& b,
                              std::vector<MisAllocation>& splits) const {
     const int nL = m_settings.samples_override > 0 ? m_settings.samples_override : b.light_samples;
@@ -213,9 +206,9 @@ void Integrator::pick_splits(const LitMaterial& m, const ShadingBatch& b,
                     {nL, nB, m_settings.strategy == Strategy::mis && nB > 0 && nL > 0
                                  ? LightTable::mis_compensated
                                  : LightTable::full});
-    if (m_settings.strategy != Strategy::mis || !m_pilot || b.count == 0) return;
+    if (m_settings.strategy != Strategy::mis || !m_settings.mis_pilot || b.count == 0) return;
     const stats::ScopedTimer timer(s_time_pilot);
-    if (m_shared_pilot) {
+    if (m_settings.shared_mis_pilot) {
         for (size_t li = 0; li < b.lights.size(); ++li) {
             const int j = b.lights[li];
             const Light& light = m_lights.light(j);

@@ -193,16 +193,13 @@ class OcclusionScene {
     /// error when the set is empty, and nullptr with *error set (and logged) when Embree fails.
     static std::unique_ptr<OcclusionScene> build(const OccluderSet& set, std::string* error,
                                                  const OcclusionBuildOptions& options = {});
-    /// Benchmarks only: while set, every build() uses these options instead of the caller's
-    /// (like Integrator::override_batching; a process-wide switch, set it with no render running).
-    static void override_build_options(std::optional<OcclusionBuildOptions> options);
 
     /// Bytes Embree allocated for this scene (BVH and geometry buffers), from its device's memory
     /// monitor.
     int64_t embree_bytes() const;
     /// Embree curve primitives (Bezier segments plus linear chords) in the scene.
     size_t curve_primitive_count() const;
-    /// The options the scene was built with (the caller's, or override_build_options' while set).
+    /// The options the scene was built with.
     const OcclusionBuildOptions& options() const;
 
     /// Transmittance along the ray: 0 when an opaque occluder is hit, the product of

@@ -36,10 +36,6 @@ Color3f sanitize_opacity(Color3f o) {
     return o;
 }
 
-// Benchmarks' override of every build's options (override_build_options).
-std::mutex s_override_mutex;
-std::optional<OcclusionBuildOptions> s_override;
-
 bool memory_monitor(void* user, ssize_t bytes, bool /*post*/) {
     static_cast<OcclusionScene::Impl*>(user)->embree_bytes.fetch_add(bytes,
                                                                    std::memory_order_relaxed);
@@ -360,11 +356,6 @@ int linear_chord_count(const Vec4f* cvs, float tolerance, int max_chords) {
     return n >= float(max_chords) ? max_chords : std::max(1, static_cast<int>(n));
 }
 
-void OcclusionScene::override_build_options(std::optional<OcclusionBuildOptions> options) {
-    std::lock_guard lock(s_override_mutex);
-    s_override = options;
-}
-
 int64_t OcclusionScene::embree_bytes() const {
     return m_impl->embree_bytes.load(std::memory_order_relaxed);
 }
@@ -374,14 +365,9 @@ size_t OcclusionScene::curve_primitive_count() const { return m_impl->curve_prim
 const OcclusionBuildOptions& OcclusionScene::options() const { return m_impl->options; }
 
 std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, std::string* error,
-                                                      const OcclusionBuildOptions& requested) {
+                                                      const OcclusionBuildOptions& options) {
     if (error) error->clear();
     if (set.empty()) return nullptr;
-    OcclusionBuildOptions options = requested;
-    {
-        std::lock_guard lock(s_override_mutex);
-        if (s_override) options = *s_override;
-    }
     const stats::ScopedTimer timer(s_occ_build_time);
     const FlushToZeroScope ftz;
     std::unique_ptr<OcclusionScene> result(new OcclusionScene());

@@ -259,10 +259,12 @@ public:
         m_scene.options.strategy = strategy;
         m_scene.options.light_samples_override = samples;
         m_scene.options.seed = seed;
-        RenderSettings rs;
+        RenderSettings rs = settings;
         rs.threads = 2;
         return render(m_scene, rs);
     }
+    /// What every render of this scene is given (threads are always 2).
+    RenderSettings settings;
     /// Renders seeds 1..k.
     SeedSet render_seeds(const std::string& strategy, int samples, int k) {
         SeedSet s;

@@ -109,7 +109,7 @@ TEST(LightingVariance, Experiment) {
             std::map<std::string, double> v;
             // Integrator thread-seconds and shadow rays of the mis renders, old and new.
             auto measured = [&](bool pilot) {
-                Integrator::override_mis_pilot(pilot);
+                scene.settings.mis_pilot = pilot;
                 stats::reset();
                 const double x = lighting_variance(scene, "mis", k_samples, hider);
                 const auto snap = stats::snapshot();

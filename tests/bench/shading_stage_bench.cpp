@@ -130,18 +130,16 @@ Bench& bench(bool environment, int variant, bool shared_pilot) {
     Bench*& b = benches[environment ? 1 : 0][variant][shared_pilot ? 1 : 0];
     if (b) return *b;
     b = new Bench;
-    const Scene scene = load(environment);
+    Scene scene = load(environment);
     // The recorded render uses the default batching: the rays are the same for every batching
     // (not for every pilot: each pilot records its own).
-    OcclusionScene::override_build_options(occluder_options(variant));
-    Integrator::override_pilot_sharing(shared_pilot);
+    scene.options.occlusion = occluder_options(variant);
     ShadowRayRecorder::install(&b->recorder);
     RenderSettings rs;
     rs.threads = 1;
+    rs.shared_mis_pilot = shared_pilot;
     render(scene, rs);
     ShadowRayRecorder::install(nullptr);
-    Integrator::override_pilot_sharing(true);
-    OcclusionScene::override_build_options(std::nullopt);
     if (!b->recorder.has_scene() || b->recorder.rays().empty()) std::abort();
     return *b;
 }
@@ -176,22 +174,19 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
     std::vector<Color3f> results(b.recorder.rays().size());
     for (auto _ : state) {
         state.PauseTiming();
-        const Scene scene = load(environment);
+        Scene scene = load(environment);
+        scene.options.occlusion = occluder_options(variant);
         state.ResumeTiming();
-        Integrator::override_batching(batching);
-        Integrator::override_pilot_sharing(shared_pilot);
-        OcclusionScene::override_build_options(occluder_options(variant));
         stats::reset();
         RenderSettings rs;
         rs.threads = 1;
+        rs.ray_batching = batching;
+        rs.shared_mis_pilot = shared_pilot;
         double c0 = process_cpu_seconds();
         const auto r0 = std::chrono::steady_clock::now();
         render(scene, rs);
         const double wall_render = seconds_since(r0);
         const double cpu_render = process_cpu_seconds() - c0;
-        OcclusionScene::override_build_options(std::nullopt);
-        Integrator::override_batching(std::nullopt);
-        Integrator::override_pilot_sharing(true);
         const auto snap = stats::snapshot();
         shading += stat_seconds(snap, "time/shading");
         // CPU seconds of shading: the render's CPU time split by the stage's share of its wall
@@ -248,7 +243,7 @@ void BM_ShadingStage(benchmark::State& state, bool environment) {
 // Grid batching with occluder variants 0-2 (3-7 with SHADING_BENCH_ALL_OCCLUDERS=1);
 // SHADING_BENCH_ALL_BATCHING=1 adds per-vertex and per-ray batching (default occluders). The third
 // argument is the mis pilot: 1 the shared pilots (default), 0 the session-4 pilot on each grid's
-// own vertices (Integrator::override_pilot_sharing), run on the default occluders for the
+// own vertices (RenderSettings::shared_mis_pilot), run on the default occluders for the
 // before/after ratio in one process.
 void stage_args(benchmark::internal::Benchmark* b) {
     b->ArgNames({"batching", "occluders", "shared_pilot"});
@@ -302,12 +297,11 @@ int render_images(const std::string& dir, const std::string& scenes) {
                 break;
             }
             if (light_samples > 0) scene.options.light_samples_override = light_samples;
-            OcclusionScene::override_build_options(occluder_options(variant));
+            scene.options.occlusion = occluder_options(variant);
             stats::reset();
             const auto t0 = std::chrono::steady_clock::now();
             const Image image = render(scene, RenderSettings{});
             const double wall = seconds_since(t0);
-            OcclusionScene::override_build_options(std::nullopt);
             std::filesystem::current_path(cwd);
             const auto snap = stats::snapshot();
             auto value = [&](const char* name) {

@@ -268,9 +268,9 @@ TEST(ShadowRoulette, RangesAndBatchingGiveTheSameColours) {
     for (const Integrator::Range& r : ranges)
         for (int v = r.begin; v < r.end; ++v, ++k)
             EXPECT_EQ(std::memcmp(&pieces[k], &whole[v], sizeof(Color3f)), 0) << "vertex " << v;
-    Integrator::override_batching(RayBatching::vertex);
-    const Integrator per_vertex(bench.lights, bench.occlusion.get(), s);
-    Integrator::override_batching(std::nullopt);
+    IntegratorSettings per_vertex_settings = s;
+    per_vertex_settings.batching = RayBatching::vertex;
+    const Integrator per_vertex(bench.lights, bench.occlusion.get(), per_vertex_settings);
     std::vector<Color3f> pv(64);
     per_vertex.shade(bench.material, b, AovLayout{}, pv.data(), nullptr);
     EXPECT_EQ(std::memcmp(pv.data(), whole.data(), 64 * sizeof(Color3f)), 0);

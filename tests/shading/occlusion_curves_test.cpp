@@ -286,10 +286,8 @@ TEST(OcclusionCurves, BuildOptionsFlagsMemoryAndTheOverride) {
                 EXPECT_EQ(scene->transmittance(Vec3f(0, 0.975f, -1), Vec3f(0, 0, 1), 0.0f, 2.0f),
                           Color3f(0.0f));
             }
-    // The override replaces the caller's options until it is cleared.
-    OcclusionScene::override_build_options(bezier_fixed(4));
-    EXPECT_EQ(build(set, linear_options())->curve_primitive_count(), 2u);
-    OcclusionScene::override_build_options(std::nullopt);
+    // The options are the caller's: Bezier segments stay one primitive each.
+    EXPECT_EQ(build(set, bezier_fixed(4))->curve_primitive_count(), 2u);
     EXPECT_EQ(build(set, linear_options())->curve_primitive_count(), size_t(n + 1));
     // Statistics: chords are counted besides the segments.
     const auto before = stats::snapshot();

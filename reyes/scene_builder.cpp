@@ -184,9 +184,9 @@ void SceneBuilder::handle(const rib::Request& r) {
         "DisplayFilter", "SampleFilter", "Hider", "PixelVariance", "DepthOfField", "Shutter",
         "Quantize", "ShadingInterpolation", "Detail", "DetailRange", "GeometricApproximation",
         "Bound", "ErrorHandler", "MakeTexture", "MakeShadow", "MakeLatLongEnvironment",
-        "MakeCubeFaceEnvironment", "Camera", "Resource", "version", "Procedural", "Points",
-        "Blobby", "Geometry", "ObjectInstance", "Skew", "Perspective",
-        "HierarchicalSubdivisionMesh", "RelativeDetail", "ArchiveRecord"};
+        "MakeCubeFaceEnvironment", "Camera", "Resource", "version", "Procedural", "Blobby",
+        "Geometry", "ObjectInstance", "Skew", "Perspective", "HierarchicalSubdivisionMesh",
+        "RelativeDetail", "ArchiveRecord"};
     for (const char* name : k_ignored)
         if (r.name == name) {
             if (r.name != "version" && r.name != "ArchiveRecord")

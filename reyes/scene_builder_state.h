@@ -64,6 +64,7 @@ private:
     // scene_geometry.cpp
     bool handle_geometry(const rib::Request& r);
     void add_curves(const rib::Request& r);
+    void add_points(const rib::Request& r);
     void add_quadric(const rib::Request& r);
     void add_polygons(const rib::Request& r);
     void add_patch(const rib::Request& r);  // Patch and PatchMesh

@@ -1,10 +1,11 @@
 // The geometry requests of the scene builder: primitive variables to render space, and one
-// factory call per RIB primitive (curves.h, quadrics.h, polygons.h, patches.h, patch_mesh.h,
-// nurbs.h, subdiv.h).
+// factory call per RIB primitive (curves.h, points.h, quadrics.h, polygons.h, patches.h,
+// patch_mesh.h, nurbs.h, subdiv.h).
 #include "reyes/curves.h"
 #include "reyes/nurbs.h"
 #include "reyes/patch_mesh.h"
 #include "reyes/patches.h"
+#include "reyes/points.h"
 #include "reyes/polygons.h"
 #include "reyes/quadrics.h"
 #include "reyes/rib/primvar_counts.h"
@@ -133,7 +134,7 @@ bool SceneBuilder::handle_geometry(const rib::Request& r) {
                        n == "Cone" || n == "Paraboloid" || n == "Hyperboloid" || n == "Torus" ||
                        n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" ||
                        n == "PointsGeneralPolygons" || n == "Patch" || n == "PatchMesh" ||
-                       n == "NuPatch" || n == "SubdivisionMesh";
+                       n == "NuPatch" || n == "SubdivisionMesh" || n == "Points";
     if (!known) return false;
     for (const rib::Param& p : r.params.all()) p.used = true;
     if (!m_in_world) {
@@ -143,6 +144,7 @@ bool SceneBuilder::handle_geometry(const rib::Request& r) {
     const rib::BasisSteps steps{state().ubasis.step, state().vbasis.step};
     if (!rib::check_primvar_counts(r, steps, m_diag)) return true;
     if (n == "Curves") add_curves(r);
+    else if (n == "Points") add_points(r);
     else if (n == "Polygon" || n == "GeneralPolygon" || n == "PointsPolygons" || n == "PointsGeneralPolygons")
         add_polygons(r);
     else if (n == "Patch" || n == "PatchMesh") add_patch(r);
@@ -209,6 +211,37 @@ void SceneBuilder::add_curves(const rib::Request& r) {
                           fmt::format("hair parameter \"{}\" varies along the strand; it is "
                                       "interpolated per vertex", pv.name));
     add_primitive(std::make_unique<CurvesPrimitive>(attrs, next_id(), data, 0, data->curve_count()));
+}
+
+void SceneBuilder::add_points(const rib::Request& r) {
+    PointsDesc d;
+    PrimvarList pvs;
+    if (!primvars(r, pvs, true, &d.P)) return;
+    // Widths are object-space lengths (RISpec: default 1), scaled as curve widths are.
+    const float scale = std::cbrt(std::abs(glm::determinant(Mat3f(state().ctm))));
+    bool have_width = false;
+    for (PrimvarData& pv : pvs) {
+        if (pv.name == "P") {
+            // Only a P declared with another type than point lands here.
+            d.P.resize(pv.element_count());
+            for (size_t i = 0; i < d.P.size(); ++i) d.P[i] = pv.vec3(i);
+        } else if ((pv.name == "width" || pv.name == "constantwidth") && pv.components == 1) {
+            // "width" wins over "constantwidth", whatever their order.
+            const bool is_width = pv.name == "width";
+            if (have_width && !is_width) continue;
+            have_width |= is_width;
+            d.width = pv.values;
+            for (float& w : d.width) w *= scale;
+        } else {
+            d.primvars.push_back(std::move(pv));
+        }
+    }
+    if (d.width.empty()) d.width = {scale};
+    d.perspective = m_scene.camera_desc.projection == ProjectionKind::perspective;
+    std::string err;
+    auto p = make_points(attributes(r), next_id(), std::move(d), &err);
+    if (!p && !err.empty()) error(r, err);
+    add_primitive(std::move(p));
 }
 
 void SceneBuilder::add_quadric(const rib::Request& r) {

@@ -141,6 +141,7 @@ struct Fixture {
 template <typename T>
 void expect_same(const std::vector<T>& a, const std::vector<T>& b, const char* what) {
     ASSERT_EQ(a.size(), b.size()) << what;
+    if (a.empty()) return;  // data() may be null: memcmp must not see it
     EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(T)), 0) << what;
 }
 

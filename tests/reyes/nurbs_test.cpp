@@ -322,12 +322,7 @@ TEST(Nurbs, MalformedRequestsGiveLocatedErrors) {
         {"NuPatch 2 2 [0 0 1 1] 0 1 2 2 [0 0 1 1] 0 1 \"Pw\" [0 0 0 1 1 0 0 1 0 1 0 -1 1 1 0 1]",
          "t.rib:2:45: error: \"Pw\" point 2 has weight -1; weights must be positive [NuPatch]"},
     };
-    for (const Case& c : cases) {
-        const test::LoadedRib l = test::load_rib("WorldBegin\n" + c.request + "\nWorldEnd\n");
-        EXPECT_FALSE(l.ok) << c.request;
-        ASSERT_FALSE(l.messages.empty()) << c.request;
-        EXPECT_EQ(l.messages[0], c.message) << c.request;
-    }
+    for (const Case& c : cases) test::expect_load_error(c.request, c.message);
     // A valid one loads silently; TrimCurve warns once that the surface stays untrimmed.
     const test::LoadedRib good = test::load_rib(
         "WorldBegin\nTrimCurve [1] [2] [0 0 1 1] [0] [1] [2] [0 1] [0 1] [1 1]\n"

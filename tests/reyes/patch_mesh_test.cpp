@@ -364,12 +364,7 @@ TEST(PatchMesh, MalformedRequestsGiveLocatedErrors) {
          "[0 0 0 1 0 0 0 1 0 1 1e20 0]",
          "t.rib:3:54: error: \"P\" has a value that is not finite [PatchMesh]"},
     };
-    for (const Case& c : cases) {
-        const test::LoadedRib l = test::load_rib("WorldBegin\n" + c.request + "\nWorldEnd\n");
-        EXPECT_FALSE(l.ok) << c.request;
-        ASSERT_FALSE(l.messages.empty()) << c.request;
-        EXPECT_EQ(l.messages[0], c.message) << c.request;
-    }
+    for (const Case& c : cases) test::expect_load_error(c.request, c.message);
     // A well-formed mesh loads with no diagnostics at all (it is no longer "not supported").
     const test::LoadedRib good = test::load_rib(
         "WorldBegin\nPatchMesh \"bicubic\" 4 \"nonperiodic\" 4 "

@@ -31,6 +31,15 @@ inline LoadedRib load_rib(const std::string& rib, const std::string& name = "t.r
     return l;
 }
 
+/// `world` (requests inside WorldBegin / WorldEnd, from line 2 of "t.rib") fails to load, and its
+/// first diagnostic is `message` (`t.rib:line:col: error: ... [Request]`).
+inline void expect_load_error(const std::string& world, const std::string& message) {
+    const LoadedRib l = load_rib("WorldBegin\n" + world + "\nWorldEnd\n");
+    EXPECT_FALSE(l.ok) << world;
+    ASSERT_FALSE(l.messages.empty()) << world;
+    EXPECT_EQ(l.messages[0], message) << world;
+}
+
 /// Renders the RIB with the given settings (the scene loaded with `overrides`).
 inline Image render_rib_with(const std::string& rib, const RenderSettings& settings,
                              SceneOverrides overrides = {}) {

@@ -90,6 +90,14 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
         else
             o.bezier_rate = rate;
     }
+    if (const rib::Param* p = number("occlusionmaxchords", true)) {
+        const int chords = p->ints[0];
+        if (chords < 1 || chords > 64)
+            diag.error(p->loc, r.name,
+                       fmt::format("occlusionmaxchords {} is outside 1..64", chords));
+        else
+            o.max_chords = chords;
+    }
     if (const rib::Param* p = number("occlusionchordtolerance", false)) {
         const float tolerance = p->floats[0];
         if (!(tolerance > 0.0f) || !std::isfinite(tolerance))

@@ -122,36 +122,38 @@ void enable_flush_to_zero();
 /// How flat (ray-facing) hair segments go into the Embree scene. Normal-oriented segments (with
 /// N) are always cubic Bezier: Embree 3 has no normal-oriented linear curve.
 enum class CurveOccluders {
-    /// RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE: each cubic segment becomes linear_chord_count() chords
-    /// through points of the curve. The only choice that meets chord_tolerance on fibres bent more
-    /// than 16 quads can follow, but measured 0.6x the rays/s of `bezier` on incoherent hair
-    /// rays, 3x the build time and 2x the memory at tolerance 1 (docs/occlusion.md).
+    /// RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE (default since session 10): each cubic segment becomes
+    /// linear_chord_count() chords through points of the curve, within chord_tolerance of it.
+    /// On the lit 100k-strand frame, against chords within 0.1 radius: the same image RMSE as
+    /// `bezier` at rate 16 and 1/26 of its mean bias, in 0.65x its shadow-ray time, for 2x the
+    /// BVH build time and ~40 bytes a chord (docs/occlusion.md "Session 10").
     linear,
-    /// RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE (default): the cubic segments as given. Embree
-    /// intersects a flat Bezier segment as `tessellation rate` ray-facing quads between points of
-    /// the curve, i.e. the chords of `linear`, computed per ray: bezier_rate fixes the rate for
-    /// every segment, 0 chooses it per segment from chord_tolerance (linear_chord_count rounded
-    /// up to a power of two; segments are grouped into one geometry per rate).
+    /// RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE: the cubic segments as given. Embree intersects a
+    /// flat Bezier segment as `tessellation rate` ray-facing quads between points of the curve,
+    /// i.e. the chords of `linear`, computed per ray: bezier_rate fixes the rate for every
+    /// segment, 0 chooses it per segment from chord_tolerance (linear_chord_count rounded up to
+    /// a power of two; segments are grouped into one geometry per rate).
     bezier,
 };
 
 /// Embree's BVH build quality (RTCBuildQuality).
 enum class OcclusionBuildQuality { low, medium, high };
 
-/// Options of OcclusionScene::build. Option "tress" names for the pipeline are proposed in
-/// docs/occlusion.md ("occlusioncurves", "occlusionchordtolerance").
+/// Options of OcclusionScene::build; the RIB's Option "tress" "occlusion..." values set them
+/// (docs/occlusion.md "Build options").
 struct OcclusionBuildOptions {
-    CurveOccluders curves = CurveOccluders::bezier;
+    CurveOccluders curves = CurveOccluders::linear;
     /// linear and adaptive bezier: the largest distance between a cubic segment and its chords,
     /// as a fraction of the segment's smallest control radius (a pure number; 0.25 = a quarter
     /// of the fibre's radius).
     float chord_tolerance = 0.25f;
-    /// At most this many chords (linear) or quads (adaptive bezier) per cubic segment (1..64).
+    /// At most this many chords (linear) or quads (adaptive bezier) per cubic segment (1..64;
+    /// "int occlusionmaxchords").
     int max_chords = 16;
     /// bezier: Embree's tessellation rate for every flat segment (1..16: Embree 3.13 uses at most
     /// 16 quads; its own default, session 2's, is 4), or 0 for a rate per segment from
     /// chord_tolerance (at most min(max_chords, 16), so a segment bent more than 16 quads can
-    /// follow keeps that error). 16 is the default: on the benchmark groom 0.16% of hair shadow
+    /// follow keeps that error). 16 is bezier's default: on the benchmark groom 0.16% of hair shadow
     /// rays disagree with chords within 0.1 radius of the curve (rate 4: 3.9%) at the same
     /// rays/s within noise (rates 4, 8 and 16 are one or two 8-wide SIMD steps).
     int bezier_rate = 16;

@@ -10,7 +10,11 @@
 #include <cmath>
 #include <cstring>
 #include <mutex>
+#include <limits>
 #include <optional>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <fmt/format.h>
 
@@ -169,46 +173,85 @@ float segment_radius(const Vec4f* q) {
     return r_min > 0.0f ? r_min : std::max(std::max(q[0].w, q[1].w), std::max(q[2].w, q[3].w));
 }
 
-// Appends the chords of one flat cubic segment (radii already non-negative) as linear-curve
-// vertices and primitives of segment `segment`.
-void add_chords(const Vec4f* q, uint32_t segment, const OcclusionBuildOptions& options,
-                std::vector<Vec4f>& vertices, std::vector<uint32_t>& indices,
-                std::vector<uint32_t>& segment_of_prim) {
-    const float r_min = segment_radius(q);
-    // A segment of zero width hides nothing: one chord is as good as any.
-    const int n = r_min > 0.0f
-                      ? linear_chord_count(q, options.chord_tolerance * r_min, options.max_chords)
-                      : 1;
-    const uint32_t first = static_cast<uint32_t>(vertices.size());
-    vertices.push_back(q[0]);
-    for (int k = 1; k < n; ++k) {
-        Vec4f p = bezier_point(q, float(k) / float(n));
-        p.w = std::max(p.w, 0.0f);
-        vertices.push_back(p);
-    }
-    vertices.push_back(q[3]);
-    for (int k = 0; k < n; ++k) {
-        indices.push_back(first + static_cast<uint32_t>(k));
-        segment_of_prim.push_back(segment);
+// A flat cubic segment's four controls with their radii made non-negative.
+void absolute_radii(const Vec4f* cvs, Vec4f* q) {
+    for (int k = 0; k < 4; ++k) {
+        q[k] = cvs[k];
+        q[k].w = std::abs(q[k].w);
     }
 }
 
-void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<Vec4f>& vertices,
-                           const std::vector<uint32_t>& indices, std::unique_ptr<GeomData> data) {
+// The chord count of one flat cubic segment (radii non-negative). A segment of zero width hides
+// nothing: one chord is as good as any.
+int segment_chords(const Vec4f* q, const OcclusionBuildOptions& options) {
+    const float r_min = segment_radius(q);
+    return r_min > 0.0f ? linear_chord_count(q, options.chord_tolerance * r_min, options.max_chords)
+                        : 1;
+}
+
+// The chords of the accepted flat segments (`sources`: each segment's four controls in the
+// OccluderSet, in primitive order) as one linear-curve geometry. The counts come first, so the
+// chords are written once, in parallel, straight into Embree's buffers: a growing vector of
+// millions of chords cost more than Embree's own build in page faults and copies (session 10).
+void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const Vec4f*>& sources,
+                           const OcclusionBuildOptions& options, std::unique_ptr<GeomData> data) {
+    const size_t nseg = sources.size();
+    // first_chord[s]: the segment's first chord; its vertices start at first_chord[s] + s.
+    std::vector<uint32_t> first_chord(nseg + 1, 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nseg, 4096),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          for (size_t s = range.begin(); s < range.end(); ++s) {
+                              Vec4f q[4];
+                              absolute_radii(sources[s], q);
+                              first_chord[s + 1] = static_cast<uint32_t>(segment_chords(q, options));
+                          }
+                      });
+    uint64_t total = 0;
+    for (size_t s = 0; s <= nseg; ++s) {
+        total += first_chord[s];
+        first_chord[s] = static_cast<uint32_t>(total);
+    }
+    const size_t chords = first_chord[nseg];
+    // Embree indexes primitives and vertices with 32 bits.
+    if (total + nseg > std::numeric_limits<uint32_t>::max()) {
+        std::lock_guard lock(impl.error_mutex);
+        if (impl.first_error.empty())
+            impl.first_error = fmt::format("{} curve chords are more than Embree can index", total);
+        return;
+    }
     RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
     auto* v = static_cast<Vec4f*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), vertices.size()));
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), chords + nseg));
     auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(uint32_t), indices.size()));
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(uint32_t), chords));
     if (!v || !idx) {
         rtcReleaseGeometry(geom);
         return;
     }
-    std::memcpy(v, vertices.data(), vertices.size() * sizeof(Vec4f));
-    std::memcpy(idx, indices.data(), indices.size() * sizeof(uint32_t));
-    s_occ_segments.add(static_cast<int64_t>(data->entry_of_prim.size()));
-    s_occ_chords.add(static_cast<int64_t>(indices.size()));
-    if (attach(impl, geom, std::move(data))) impl.curve_prims += indices.size();
+    data->segment_of_prim.resize(chords);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, nseg, 1024), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t s = range.begin(); s < range.end(); ++s) {
+                Vec4f q[4];
+                absolute_radii(sources[s], q);
+                const uint32_t c0 = first_chord[s], n = first_chord[s + 1] - c0;
+                const uint32_t v0 = c0 + static_cast<uint32_t>(s);
+                v[v0] = q[0];
+                for (uint32_t k = 1; k < n; ++k) {
+                    Vec4f p = bezier_point(q, float(k) / float(n));
+                    p.w = std::max(p.w, 0.0f);
+                    v[v0 + k] = p;
+                }
+                v[v0 + n] = q[3];
+                for (uint32_t k = 0; k < n; ++k) {
+                    idx[c0 + k] = v0 + k;
+                    data->segment_of_prim[c0 + k] = static_cast<uint32_t>(s);
+                }
+            }
+        });
+    s_occ_segments.add(static_cast<int64_t>(nseg));
+    s_occ_chords.add(static_cast<int64_t>(chords));
+    if (attach(impl, geom, std::move(data))) impl.curve_prims += chords;
 }
 
 // Embree 3.13 intersects a flat Bezier segment as at most this many quads, whatever the rate
@@ -236,8 +279,7 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     const bool linear = !oriented && options.curves == CurveOccluders::linear;
     std::vector<Vec4f> cvs;
     std::vector<Vec3f> normals;
-    std::vector<Vec4f> chord_vertices;
-    std::vector<uint32_t> chord_indices;
+    std::vector<const Vec4f*> chord_sources;  // linear: each accepted segment's controls
     bool any_transparent = false;
     for (const OccluderSet::Curves& c : set.curves) {
         const size_t nseg = c.segment_count();
@@ -262,35 +304,33 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
                 continue;
             }
             Vec4f q[4];
-            for (int k = 0; k < 4; ++k) {
-                q[k] = c.cvs[4 * s + k];
-                q[k].w = std::abs(q[k].w);
-            }
+            absolute_radii(&c.cvs[4 * s], q);
             if (rate > 0 && bezier_rate_class(q, options) != rate) {
                 new_entry = true;  // in another rate class's geometry
                 continue;
             }
             if (new_entry) {
-                data->entries.push_back({c.id, static_cast<uint32_t>(cvs.size() / 4),
+                data->entries.push_back({c.id, static_cast<uint32_t>(data->entry_of_prim.size()),
                                          c.first_segment + static_cast<uint32_t>(s), 0.0f});
                 new_entry = false;
             }
             if (oriented)
                 for (int k = 0; k < 4; ++k) normals.push_back(c.normals[4 * s + k]);
+            // Bezier segments go to Embree as they are; linear ones become chords after the
+            // loop, once every segment's count is known.
             if (linear)
-                add_chords(q, static_cast<uint32_t>(data->entry_of_prim.size()), options,
-                           chord_vertices, chord_indices, data->segment_of_prim);
-            // The cubic controls are kept for linear curves too: entries count segments in them.
-            cvs.insert(cvs.end(), q, q + 4);
+                chord_sources.push_back(&c.cvs[4 * s]);
+            else
+                cvs.insert(cvs.end(), q, q + 4);
             data->entry_of_prim.push_back(static_cast<uint32_t>(data->entries.size() - 1));
             data->opacity.push_back(op);
             any_transparent |= !opaque(op);
         }
     }
-    if (cvs.empty()) return;
+    if (data->entry_of_prim.empty()) return;
     if (!any_transparent) data->opacity.clear();
     if (linear) {
-        build_linear_geometry(impl, chord_vertices, chord_indices, std::move(data));
+        build_linear_geometry(impl, chord_sources, options, std::move(data));
         return;
     }
     const size_t nseg = cvs.size() / 4;

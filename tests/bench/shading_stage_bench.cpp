@@ -21,8 +21,9 @@
 // per vertex, 2 one rtcOccluded1 per ray (those two only with SHADING_BENCH_ALL_BATCHING=1); the
 // second the occlusion scene: 0 the session-2 flat Bezier curves at Embree's fixed rate of 4, 1
 // the default OcclusionBuildOptions, 2 rate 8, 3-7 (with SHADING_BENCH_ALL_OCCLUDERS=1) build
-// quality low / high, ROBUST, COMPACT, linear chords (each variant records its own rays); the
-// third the mis pilot: 1 shared between grids (default), 0 the session-4 pilot per grid. Run:
+// quality low / high, ROBUST, COMPACT, flat Bezier at rate 16 (the default of sessions 3-9; each
+// variant records its own rays); the third the mis pilot: 1 shared between grids (default), 0 the
+// session-4 pilot per grid. Run:
 //   build-occ/tests/shading_stage_bench --benchmark_repetitions=3
 // SHADING_BENCH_RES overrides the image size (default 200), SHADING_BENCH_SAMPLES the light and
 // BSDF samples per light (default 8 each).
@@ -95,19 +96,19 @@ Scene load(bool environment) {
 // The occlusion scene's build options (the benchmark's second argument): 0 the session-2 scene
 // (flat Bezier curves at Embree's fixed rate of 4 quads), 1 the default OcclusionBuildOptions,
 // 2 rate 8, and with SHADING_BENCH_ALL_OCCLUDERS=1 the build flags on the default: 3 quality
-// low, 4 quality high, 5 RTC_SCENE_FLAG_ROBUST, 6 RTC_SCENE_FLAG_COMPACT, 7 linear chords at the
-// default tolerance.
+// low, 4 quality high, 5 RTC_SCENE_FLAG_ROBUST, 6 RTC_SCENE_FLAG_COMPACT, 7 flat Bezier curves
+// at rate 16 (the default until session 10, when linear chords replaced it).
 constexpr int k_variants = 8;
 OcclusionBuildOptions occluder_options(int variant) {
     OcclusionBuildOptions o;
     switch (variant) {
-    case 0: o.bezier_rate = 4; break;
-    case 2: o.bezier_rate = 8; break;
+    case 0: o.curves = CurveOccluders::bezier; o.bezier_rate = 4; break;
+    case 2: o.curves = CurveOccluders::bezier; o.bezier_rate = 8; break;
     case 3: o.quality = OcclusionBuildQuality::low; break;
     case 4: o.quality = OcclusionBuildQuality::high; break;
     case 5: o.robust = true; break;
     case 6: o.compact = true; break;
-    case 7: o.curves = CurveOccluders::linear; break;
+    case 7: o.curves = CurveOccluders::bezier; break;
     default: break;
     }
     return o;
@@ -117,7 +118,7 @@ const char* variant_name(int variant) {
     static const char* names[k_variants] = {"bezier rate 4 (session 2)", "default occluders",
                                             "bezier rate 8", "build quality low",
                                             "build quality high", "robust", "compact",
-                                            "linear chords"};
+                                            "bezier rate 16"};
     return variant >= 0 && variant < k_variants ? names[variant] : "?";
 }
 

@@ -26,6 +26,7 @@ void expect_default(const OcclusionBuildOptions& o) {
     EXPECT_EQ(o.curves, d.curves);
     EXPECT_EQ(o.bezier_rate, d.bezier_rate);
     EXPECT_EQ(o.chord_tolerance, d.chord_tolerance);
+    EXPECT_EQ(o.max_chords, d.max_chords);
     EXPECT_EQ(o.quality, d.quality);
 }
 
@@ -33,20 +34,25 @@ TEST(OcclusionOptions, DefaultsWithoutTheOption) {
     const test::LoadedRib l = test::load_rib("WorldBegin\nWorldEnd\n");
     ASSERT_TRUE(l.ok);
     expect_default(l.scene.options.occlusion);
-    EXPECT_EQ(l.scene.options.occlusion.curves, CurveOccluders::bezier);
+    // Linear chords within a quarter of the radius, at most 16 a segment (session 10).
+    EXPECT_EQ(l.scene.options.occlusion.curves, CurveOccluders::linear);
+    EXPECT_EQ(l.scene.options.occlusion.chord_tolerance, 0.25f);
+    EXPECT_EQ(l.scene.options.occlusion.max_chords, 16);
     EXPECT_EQ(l.scene.options.occlusion.bezier_rate, 16);
 }
 
 TEST(OcclusionOptions, EveryParameterLands) {
     const test::LoadedRib l = load_option(
         "\"string occlusioncurves\" \"linear\" \"int occlusionbezierrate\" 8 "
-        "\"float occlusionchordtolerance\" 0.5 \"string occlusionquality\" \"high\"");
+        "\"float occlusionchordtolerance\" 0.5 \"string occlusionquality\" \"high\" "
+        "\"int occlusionmaxchords\" 40");
     ASSERT_TRUE(l.ok);
     EXPECT_TRUE(l.messages.empty());
     const OcclusionBuildOptions& o = l.scene.options.occlusion;
     EXPECT_EQ(o.curves, CurveOccluders::linear);
     EXPECT_EQ(o.bezier_rate, 8);
     EXPECT_EQ(o.chord_tolerance, 0.5f);
+    EXPECT_EQ(o.max_chords, 40);
     EXPECT_EQ(o.quality, OcclusionBuildQuality::high);
     // Rate 0 (per segment) and the other names.
     const test::LoadedRib m = load_option(
@@ -94,6 +100,12 @@ TEST(OcclusionOptions, BadValuesAreLocatedErrorsThatKeepTheDefault) {
          "fibre radius [Option]"},
         {"\"string occlusionchordtolerance\" \"fine\"",
          "t.rib:1:16: error: \"occlusionchordtolerance\" must be one number [Option]"},
+        {"\"int occlusionmaxchords\" 0",
+         "t.rib:1:16: error: occlusionmaxchords 0 is outside 1..64 [Option]"},
+        {"\"int occlusionmaxchords\" 65",
+         "t.rib:1:16: error: occlusionmaxchords 65 is outside 1..64 [Option]"},
+        {"\"float occlusionmaxchords\" 8",
+         "t.rib:1:16: error: \"occlusionmaxchords\" must be one int [Option]"},
     };
     for (const Case& c : cases) {
         const test::LoadedRib l = load_option(c.params);
@@ -131,7 +143,8 @@ std::unique_ptr<OcclusionScene> build_with(const std::string& params, OcclusionB
 
 TEST(OcclusionOptions, TheBuiltSceneFollowsTheOptions) {
     OcclusionBuildOptions o;
-    const auto bezier = build_with("\"int occlusionbezierrate\" 8", &o);
+    const auto bezier =
+        build_with("\"string occlusioncurves\" \"bezier\" \"int occlusionbezierrate\" 8", &o);
     ASSERT_TRUE(bezier);
     EXPECT_EQ(bezier->options().bezier_rate, 8);
     EXPECT_EQ(bezier->options().curves, CurveOccluders::bezier);
@@ -147,6 +160,11 @@ TEST(OcclusionOptions, TheBuiltSceneFollowsTheOptions) {
         "\"string occlusioncurves\" \"linear\" \"float occlusionchordtolerance\" 100", &o);
     ASSERT_TRUE(coarse);
     EXPECT_LT(coarse->curve_primitive_count(), linear->curve_primitive_count());
+    // The cap: one chord a segment, however bent.
+    const auto capped = build_with("\"int occlusionmaxchords\" 1", &o);
+    ASSERT_TRUE(capped);
+    EXPECT_EQ(capped->options().max_chords, 1);
+    EXPECT_EQ(capped->curve_primitive_count(), 2u);
 }
 
 int64_t stat(const std::string& name) {
@@ -156,7 +174,7 @@ int64_t stat(const std::string& name) {
 }
 
 // What `tress render` builds: the render passes the scene's options to the occlusion scene, so
-// linear chords appear in its statistics only when the RIB asks for them.
+// linear chords (the default) appear in its statistics unless the RIB asks for Bezier curves.
 TEST(OcclusionOptions, TheRenderBuildsWithTheSceneOptions) {
     auto chords_made = [](const std::string& option) {
         const test::LoadedRib l = test::load_rib(
@@ -176,8 +194,8 @@ TEST(OcclusionOptions, TheRenderBuildsWithTheSceneOptions) {
         render(l.scene, rs);
         return stat("occlusion/linear curve chords") - before;
     };
-    EXPECT_EQ(chords_made(""), 0);
-    EXPECT_GT(chords_made("Option \"tress\" \"string occlusioncurves\" \"linear\"\n"), 0);
+    EXPECT_GT(chords_made(""), 0);
+    EXPECT_EQ(chords_made("Option \"tress\" \"string occlusioncurves\" \"bezier\"\n"), 0);
 }
 
 }  // namespace

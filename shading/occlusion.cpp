@@ -41,6 +41,11 @@ struct RayState {
     Color3f transmittance{1.0f};
     uint64_t skip_key = 0;
     bool has_skip = false;
+    // The primitives of the segment the ray leaves (OcclusionScene::Impl::skip_ranges): hits on
+    // them are ignored without looking anything up. key_test: compare keys instead (ambiguous
+    // table).
+    bool key_test = false;
+    unsigned skip_geom = RTC_INVALID_GEOMETRY_ID, skip_first = 0, skip_count = 0;
     float surface_cos = -1.0f;  // ShadowRay::surface_cos
     float origin_scale = 0.0f;  // k_rounding * max|origin|
     int seen_count = 0;
@@ -70,10 +75,21 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
     const unsigned n = args->N;
     for (unsigned i = 0; i < n; ++i) {
         if (args->valid[i] != -1) continue;
-        const GeomData& g = *ctx->geoms[RTCHitN_geomID(hit, n, i)];
-        RayState& s = ctx->states[RTCRayN_id(ray, n, i)];
-        // Linear chords answer for their cubic segment: keys, opacity and duplicates go by it.
+        const unsigned geom_id = RTCHitN_geomID(hit, n, i);
         const unsigned hit_prim = RTCHitN_primID(hit, n, i);
+        RayState& s = ctx->states[RTCRayN_id(ray, n, i)];
+        // A hair ray ignores the curve segment it leaves.
+        if (geom_id == s.skip_geom && hit_prim - s.skip_first < s.skip_count) {
+            args->valid[i] = 0;
+            continue;
+        }
+        const GeomData& g = *ctx->geoms[geom_id];
+        // Any other hit on opaque curves or spheres stops the query, with nothing to look up.
+        if (!s.key_test && g.opacity.empty() && g.kind != GeomKind::triangles) {
+            s.transmittance = Color3f(0.0f);
+            continue;
+        }
+        // Linear chords answer for their cubic segment: keys, opacity and duplicates go by it.
         const unsigned prim = g.segment_of_prim.empty() ? hit_prim : g.segment_of_prim[hit_prim];
         const uint32_t entry_index = g.entry_of_prim[prim];
         const Entry& e = g.entries[entry_index];
@@ -87,8 +103,8 @@ void occlusion_filter(const RTCFilterFunctionNArguments* args) {
             args->valid[i] = 0;
             continue;
         }
-        // A hair ray ignores the curve segment it leaves.
-        if (s.has_skip && g.is_curves() &&
+        // The segment it leaves, by key when the table is ambiguous.
+        if (s.key_test && g.is_curves() &&
             occluder_key(e.id, e.first_segment + (prim - e.first_prim)) == s.skip_key) {
             args->valid[i] = 0;
             continue;
@@ -121,10 +137,40 @@ bool valid_ray(const ShadowRay& r) {
            !std::isnan(r.tfar) && r.tfar > r.tnear && glm::dot(r.dir, r.dir) > 0.0f;
 }
 
-void init_state(const ShadowRay& r, RayState& s) {
+// Finds skip keys in the scene's table, remembering the last (a vertex's rays share one).
+class SkipLookup {
+public:
+    explicit SkipLookup(const OcclusionScene::Impl& impl) : m_impl(impl) {}
+    const OcclusionScene::Impl::SkipRange* operator()(uint64_t key) {
+        if (!m_valid || key != m_key) {
+            m_key = key;
+            m_range = m_impl.find_skip(key);
+            m_valid = true;
+        }
+        return m_range;
+    }
+    bool ambiguous() const { return m_impl.skip_keys_ambiguous; }
+
+private:
+    const OcclusionScene::Impl& m_impl;
+    uint64_t m_key = 0;
+    const OcclusionScene::Impl::SkipRange* m_range = nullptr;
+    bool m_valid = false;
+};
+
+void init_state(const ShadowRay& r, RayState& s, SkipLookup& skip) {
     s.transmittance = Color3f(1.0f);
     s.skip_key = r.skip_key;
     s.has_skip = r.has_skip;
+    s.key_test = r.has_skip && skip.ambiguous();
+    s.skip_geom = RTC_INVALID_GEOMETRY_ID;
+    s.skip_first = s.skip_count = 0;
+    if (r.has_skip && !s.key_test)
+        if (const auto* range = skip(r.skip_key)) {
+            s.skip_geom = range->geom;
+            s.skip_first = range->first;
+            s.skip_count = range->count;
+        }
     s.surface_cos = r.surface_cos;
     s.origin_scale = k_rounding * max_component(glm::abs(r.origin));
     s.seen_count = 0;
@@ -238,7 +284,8 @@ Color3f OcclusionScene::transmittance(const ShadowRay& ray) const {
 
 Color3f OcclusionScene::Impl::trace_one(const ShadowRay& ray) const {
     RayState state;
-    init_state(ray, state);
+    SkipLookup skip(*this);
+    init_state(ray, state, skip);
     QueryContext ctx;
     const bool filter = any_transparent || needs_filter(ray);
     init_context(ctx, &state, RayCoherence::incoherent, filter);
@@ -302,6 +349,7 @@ int64_t OcclusionScene::Impl::trace_stream(const ShadowRay* rays, int count, Col
     std::array<RTCRay, k_stream_size> rtc;
     QueryContext ctx;
     std::array<bool, k_stream_size> by_sphere;
+    SkipLookup skip(*this);
     int64_t invalid = 0, answered = 0;
     for (int base = 0; base < count; base += k_stream_size) {
         const int m = std::min(k_stream_size, count - base);
@@ -311,7 +359,7 @@ int64_t OcclusionScene::Impl::trace_stream(const ShadowRay* rays, int count, Col
         int active = 0;
         for (int k = 0; k < m; ++k) {
             const ShadowRay& ray = rays[base + k];
-            init_state(ray, states[k]);
+            init_state(ray, states[k], skip);
             to_rtc(ray, static_cast<unsigned>(k), rtc[k]);
             const bool valid = valid_ray(ray);
             by_sphere[k] = false;
@@ -351,6 +399,7 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
     RTCRay8 packet;
     alignas(32) std::array<int, 8> valid;
     QueryContext ctx;
+    SkipLookup skip(*m_impl);
     int64_t traced = 0;
     for (int base = 0; base < count; base += 8) {
         const int m = std::min(8, count - base);
@@ -365,7 +414,7 @@ void OcclusionScene::transmittance_packets(const ShadowRay* rays, int count, Col
                 r = rays[base + k];
                 ++traced;
             }
-            init_state(r, states[k]);
+            init_state(r, states[k], skip);
             packet.org_x[k] = r.origin.x;
             packet.org_y[k] = r.origin.y;
             packet.org_z[k] = r.origin.z;

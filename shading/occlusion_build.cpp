@@ -362,6 +362,46 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
 
 }  // namespace
 
+void OcclusionScene::Impl::index_skip_keys() {
+    size_t segments = 0;
+    for (const auto& g : geoms)
+        if (g->is_curves()) segments += g->entry_of_prim.size();
+    if (segments == 0) return;
+    size_t size = 16;
+    while (size < segments + segments / 4) size *= 2;
+    skip_ranges.assign(size, SkipRange{});
+    const size_t mask = size - 1;
+    std::vector<uint32_t> first_prim;
+    for (const auto& g : geoms) {
+        if (!g->is_curves()) continue;
+        const size_t nseg = g->entry_of_prim.size();
+        // Chords of one segment are consecutive primitives (build_linear_geometry).
+        first_prim.assign(nseg + 1, 0);
+        if (g->segment_of_prim.empty()) {
+            for (size_t p = 0; p <= nseg; ++p) first_prim[p] = static_cast<uint32_t>(p);
+        } else {
+            first_prim[nseg] = static_cast<uint32_t>(g->segment_of_prim.size());
+            for (size_t c = g->segment_of_prim.size(); c-- > 0;)
+                first_prim[g->segment_of_prim[c]] = static_cast<uint32_t>(c);
+        }
+        for (size_t p = 0; p < nseg; ++p) {
+            const Entry& e = g->entries[g->entry_of_prim[p]];
+            const uint64_t key =
+                occluder_key(e.id, e.first_segment + static_cast<uint32_t>(p - e.first_prim));
+            size_t i = static_cast<size_t>(key) & mask;
+            while (skip_ranges[i].count != 0 && skip_ranges[i].key != key) i = (i + 1) & mask;
+            // A key met twice, or ids beyond the slot's fields: keys are compared instead.
+            if (skip_ranges[i].count != 0 || g->geom_id > 0xffffu ||
+                first_prim[p + 1] - first_prim[p] > 0xffffu) {
+                skip_keys_ambiguous = true;
+                continue;
+            }
+            skip_ranges[i] = {key, first_prim[p], static_cast<uint16_t>(g->geom_id),
+                              static_cast<uint16_t>(first_prim[p + 1] - first_prim[p])};
+        }
+    }
+}
+
 bool OccluderSet::empty() const {
     for (const Curves& c : curves)
         if (c.segment_count() > 0) return false;
@@ -448,6 +488,7 @@ std::unique_ptr<OcclusionScene> OcclusionScene::build(const OccluderSet& set, st
         build_curves(impl, set, false, options);
     }
     build_curves(impl, set, true, options);
+    impl.index_skip_keys();
     rtcCommitScene(impl.scene);
     {
         std::lock_guard lock(impl.error_mutex);

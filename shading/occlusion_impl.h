@@ -86,6 +86,33 @@ struct OcclusionScene::Impl {
     std::vector<Vec4f> opaque_spheres;
     static constexpr size_t k_max_exact_spheres = 8;
     OcclusionBuildOptions options;  // as built
+    // The Embree primitives of every curve segment by its skip key (occluder_key), so the filter
+    // tells a hit on the segment a ray leaves by its geometry and primitive ids alone: reading
+    // segment_of_prim and entry_of_prim for every hit were two cache misses that made the
+    // filter the render's hottest function on a large groom (session 10). Open addressing in a
+    // power-of-two table; count 0 marks an empty slot.
+    struct SkipRange {
+        uint64_t key = 0;
+        uint32_t first = 0;   // the segment's first Embree primitive
+        uint16_t geom = 0;    // Embree geometry id
+        uint16_t count = 0;   // primitives (chords, or 1 for a Bezier segment)
+    };
+    std::vector<SkipRange> skip_ranges;
+    // Some key names two segments (a 64-bit hash collision, or one id used twice): the filter
+    // then compares keys as it did before the table.
+    bool skip_keys_ambiguous = false;
+    // Fills skip_ranges from the curve geometries (after they are attached).
+    void index_skip_keys();
+    // The segment of `key`, or nullptr when no segment has it.
+    const SkipRange* find_skip(uint64_t key) const {
+        if (skip_ranges.empty()) return nullptr;
+        const size_t mask = skip_ranges.size() - 1;
+        for (size_t i = static_cast<size_t>(key) & mask;; i = (i + 1) & mask) {
+            const SkipRange& r = skip_ranges[i];
+            if (r.count == 0) return nullptr;
+            if (r.key == key) return &r;
+        }
+    }
 
     ~Impl() {
         if (scene) rtcReleaseScene(scene);

@@ -301,64 +301,107 @@ TEST(OcclusionCurves, BuildOptionsFlagsMemoryAndTheOverride) {
     EXPECT_EQ(delta("occlusion/linear curve chords"), n);
 }
 
-// Linear chords are counted first and written in parallel ranges of segments: every chord must
+// Linear chords are counted first and written in parallel ranges of segments, and the filter
+// finds the segment a ray leaves from a table of every segment's primitives: every chord must
 // still answer for its own cubic segment. Three strands' worth of entries with thousands of
 // segments of different bends (1 to 16 chords), invalid segments between them (each starts a new
-// entry) and key offsets: a ray through a point of a segment is free with that segment's key and
-// blocked with its neighbour's, a ray halfway between two segments is free, and the chords are
-// exactly linear_chord_count's.
+// entry) and key offsets, opaque and semi-transparent: a ray through a point of a segment is free
+// with that segment's key and crosses it once with its neighbour's, a ray halfway between two
+// segments is free, and the chords are exactly linear_chord_count's.
 TEST(OcclusionCurves, ChordsOfThousandsOfSegmentsKeepTheirKeys) {
     const float r = 0.004f;
     OcclusionBuildOptions o;
     o.curves = CurveOccluders::linear;
-    OccluderSet set;
-    int64_t expected_chords = 0;
-    struct Probe {
-        Vec3f p;
-        uint64_t key, other;
-    };
-    std::vector<Probe> probes;
-    for (uint64_t id : {11u, 12u, 13u}) {
-        OccluderSet::Curves c;
-        c.id = id;
-        c.first_segment = static_cast<uint32_t>(100 * id);
-        const int nseg = 3000;
-        for (int s = 0; s < nseg; ++s) {
-            // Horizontal segments 0.05 apart in y, each bent by its own amount in y.
-            const float y = 0.05f * s + 200.0f * float(id - 11), bend = 0.004f * float(s % 9);
-            std::array<Vec4f, 4> q = {Vec4f(0, y, 0, r), Vec4f(0.33f, y + bend, 0, r),
-                                      Vec4f(0.67f, y - bend, 0, r), Vec4f(1, y, 0, r)};
-            if (s % 7 == 3) q[1].x = std::nanf("");  // skipped, and a new entry after it
-            c.cvs.insert(c.cvs.end(), q.begin(), q.end());
-            if (s % 7 == 3) continue;
-            expected_chords += linear_chord_count(q.data(), o.chord_tolerance * r, o.max_chords);
-            const uint64_t key = occluder_key(id, c.first_segment + s);
-            for (float t : {0.05f, 0.3f, 0.5f, 0.7f, 0.95f})
-                probes.push_back({Vec3f(bezier(q, t)), key, key + 1});
+    for (const float opacity : {1.0f, 0.5f}) {
+        SCOPED_TRACE(opacity);
+        OccluderSet set;
+        int64_t expected_chords = 0;
+        struct Probe {
+            Vec3f p;
+            uint64_t key, other;
+        };
+        std::vector<Probe> probes;
+        for (uint64_t id : {11u, 12u, 13u}) {
+            OccluderSet::Curves c;
+            c.id = id;
+            c.first_segment = static_cast<uint32_t>(100 * id);
+            if (opacity < 1.0f) c.opacity = {Color3f(opacity)};
+            const int nseg = 3000;
+            for (int s = 0; s < nseg; ++s) {
+                // Horizontal segments 0.05 apart in y, each bent by its own amount in y.
+                const float y = 0.05f * s + 200.0f * float(id - 11), bend = 0.004f * float(s % 9);
+                std::array<Vec4f, 4> q = {Vec4f(0, y, 0, r), Vec4f(0.33f, y + bend, 0, r),
+                                          Vec4f(0.67f, y - bend, 0, r), Vec4f(1, y, 0, r)};
+                if (s % 7 == 3) q[1].x = std::nanf("");  // skipped, and a new entry after it
+                c.cvs.insert(c.cvs.end(), q.begin(), q.end());
+                if (s % 7 == 3) continue;
+                expected_chords +=
+                    linear_chord_count(q.data(), o.chord_tolerance * r, o.max_chords);
+                const uint64_t key = occluder_key(id, c.first_segment + s);
+                for (float t : {0.05f, 0.3f, 0.5f, 0.7f, 0.95f})
+                    probes.push_back({Vec3f(bezier(q, t)), key, key + 1});
+            }
+            set.curves.push_back(c);
         }
+        const auto before = stats::snapshot();
+        const auto scene = build(set, o);
+        const auto after = stats::snapshot();
+        const auto b = before.find("occlusion/linear curve chords");
+        EXPECT_EQ(after.at("occlusion/linear curve chords").value -
+                      (b == before.end() ? 0 : b->second.value),
+                  expected_chords);
+        EXPECT_EQ(scene->curve_primitive_count(), size_t(expected_chords));
+        int own_blocked = 0, other_wrong = 0, between_blocked = 0;
+        for (const Probe& pr : probes) {
+            const Vec3f from = pr.p - Vec3f(0, 0, 1), gap = pr.p + Vec3f(0, 0.025f, -1);
+            between_blocked +=
+                scene->transmittance(gap, Vec3f(0, 0, 1), 0.0f, 2.0f) != Color3f(1.0f);
+            own_blocked += scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 2.0f, 0.0f,
+                                                                Vec3f(0), pr.key)) !=
+                           Color3f(1.0f);
+            other_wrong += scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 2.0f, 0.0f,
+                                                                Vec3f(0), pr.other)) !=
+                           Color3f(1.0f - opacity);
+        }
+        EXPECT_EQ(own_blocked, 0);
+        EXPECT_EQ(other_wrong, 0);
+        EXPECT_EQ(between_blocked, 0);
+    }
+}
+
+// Two segments with one key (the same id and segment index given twice): the filter's table
+// cannot name both, so it compares keys, and a ray with that key ignores both segments, as
+// every ray did before the table. With the neighbour's key both block.
+TEST(OcclusionCurves, ASkipKeyNamingTwoSegmentsIgnoresBoth) {
+    const float r = 0.01f;
+    OccluderSet set;
+    for (float z : {0.0f, 1.0f}) {
+        OccluderSet::Curves c;
+        c.id = 5;
+        c.first_segment = 2;
+        for (int k = 0; k < 4; ++k) c.cvs.emplace_back(-1.0f + 0.67f * k, 0.0f, z, r);
         set.curves.push_back(c);
     }
-    const auto before = stats::snapshot();
-    const auto scene = build(set, o);
-    const auto after = stats::snapshot();
-    const auto b = before.find("occlusion/linear curve chords");
-    EXPECT_EQ(after.at("occlusion/linear curve chords").value -
-                  (b == before.end() ? 0 : b->second.value),
-              expected_chords);
-    EXPECT_EQ(scene->curve_primitive_count(), size_t(expected_chords));
-    int own_blocked = 0, other_free = 0, between_blocked = 0;
-    for (const Probe& pr : probes) {
-        const Vec3f gap = pr.p + Vec3f(0, 0.025f, -1);
-        between_blocked += scene->transmittance(gap, Vec3f(0, 0, 1), 0.0f, 2.0f) != Color3f(1.0f);
-        const Vec3f from = pr.p - Vec3f(0, 0, 1);
-        own_blocked += scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 2.0f, 0.0f,
-                                                            Vec3f(0), pr.key)) != Color3f(1.0f);
-        other_free += scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 2.0f, 0.0f,
-                                                           Vec3f(0), pr.other)) != Color3f(0.0f);
+    for (const OcclusionBuildOptions& o : {linear_options(), bezier_fixed(16)}) {
+        SCOPED_TRACE(static_cast<int>(o.curves));
+        const auto scene = build(set, o);
+        // From below both fibres, up through both.
+        const Vec3f from(0.1f, 0.0f, -1.0f);
+        EXPECT_EQ(scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0),
+                                                       occluder_key(5, 2))),
+                  Color3f(1.0f));
+        EXPECT_EQ(scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0),
+                                                       occluder_key(5, 3))),
+                  Color3f(0.0f));
+        // The batch path agrees.
+        const ShadowRay rays[2] = {
+            make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0), occluder_key(5, 2)),
+            make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0), occluder_key(5, 3))};
+        Color3f out[2];
+        scene->transmittance(rays, 2, out);
+        EXPECT_EQ(out[0], Color3f(1.0f));
+        EXPECT_EQ(out[1], Color3f(0.0f));
     }
-    EXPECT_EQ(own_blocked, 0);
-    EXPECT_EQ(other_free, 0);
-    EXPECT_EQ(between_blocked, 0);
 }
 
 }  // namespace tress

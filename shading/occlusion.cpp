@@ -40,7 +40,6 @@ struct Seen {
 struct RayState {
     Color3f transmittance{1.0f};
     uint64_t skip_key = 0;
-    bool has_skip = false;
     // The primitives of the segment the ray leaves (OcclusionScene::Impl::skip_ranges): hits on
     // them are ignored without looking anything up. key_test: compare keys instead (ambiguous
     // table).
@@ -161,7 +160,6 @@ private:
 void init_state(const ShadowRay& r, RayState& s, SkipLookup& skip) {
     s.transmittance = Color3f(1.0f);
     s.skip_key = r.skip_key;
-    s.has_skip = r.has_skip;
     s.key_test = r.has_skip && skip.ambiguous();
     s.skip_geom = RTC_INVALID_GEOMETRY_ID;
     s.skip_first = s.skip_count = 0;

@@ -125,7 +125,7 @@ enum class CurveOccluders {
     /// RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE (default since session 10): each cubic segment becomes
     /// linear_chord_count() chords through points of the curve, within chord_tolerance of it.
     /// On the lit 100k-strand frame, against chords within 0.1 radius: the same image RMSE as
-    /// `bezier` at rate 16 and 1/26 of its mean bias, in 0.65x its shadow-ray time, for 2x the
+    /// `bezier` at rate 16 and 1/26 of its mean bias, in 0.65x its shadow-ray time, for 2.4x the
     /// BVH build time and ~40 bytes a chord (docs/occlusion.md "Session 10").
     linear,
     /// RTC_GEOMETRY_TYPE_FLAT_BEZIER_CURVE: the cubic segments as given. Embree intersects a
@@ -153,8 +153,8 @@ struct OcclusionBuildOptions {
     /// bezier: Embree's tessellation rate for every flat segment (1..16: Embree 3.13 uses at most
     /// 16 quads; its own default, session 2's, is 4), or 0 for a rate per segment from
     /// chord_tolerance (at most min(max_chords, 16), so a segment bent more than 16 quads can
-    /// follow keeps that error). 16 is bezier's default: on the benchmark groom 0.16% of hair shadow
-    /// rays disagree with chords within 0.1 radius of the curve (rate 4: 3.9%) at the same
+    /// follow keeps that error). 16 is bezier's default: on the benchmark groom 0.16% of hair
+    /// shadow rays disagree with chords within 0.1 radius of the curve (rate 4: 3.9%) at the same
     /// rays/s within noise (rates 4, 8 and 16 are one or two 8-wide SIMD steps).
     int bezier_rate = 16;
     OcclusionBuildQuality quality = OcclusionBuildQuality::medium;

@@ -1,16 +1,18 @@
 // Builds the Embree scene of an OccluderSet (see occlusion.h). All meshes are merged into one
-// triangle geometry, all spheres into one sphere-point geometry and all curves into one flat and
-// one normal-oriented Bezier geometry, each with a per-primitive table back to its OccluderSet
-// entry (key, opacity, tessellation error): at most four Embree geometries whatever the scene,
-// so thousands of small primitives do not each cost a geometry. Invalid elements are skipped and
-// counted; Embree errors fail the build with their message.
+// triangle geometry, all spheres into one sphere-point geometry and all curves into one flat
+// geometry (linear chords by default, or Bezier segments, one geometry per rate when the rate is
+// chosen per segment) and one normal-oriented Bezier geometry, each with a per-primitive table
+// back to its OccluderSet entry (key, opacity, tessellation error), so thousands of small
+// primitives do not each cost a geometry; a table from every curve segment's key to its
+// primitives serves the filter (index_skip_keys). Invalid elements are skipped and counted;
+// Embree errors fail the build with their message.
 #include "shading/occlusion_impl.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <limits>
+#include <mutex>
 #include <optional>
 
 #include <tbb/blocked_range.h>
@@ -18,6 +20,7 @@
 
 #include <fmt/format.h>
 
+#include "reyes/util/check.h"
 #include "reyes/util/log.h"
 #include "reyes/util/stats.h"
 
@@ -198,12 +201,16 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
     const size_t nseg = sources.size();
     // first_chord[s]: the segment's first chord; its vertices start at first_chord[s] + s.
     std::vector<uint32_t> first_chord(nseg + 1, 0);
+    // Each task flushes denormals to zero as the serial build did (the caller's scope covers
+    // only its own thread).
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nseg, 4096),
                       [&](const tbb::blocked_range<size_t>& range) {
+                          const FlushToZeroScope ftz;
                           for (size_t s = range.begin(); s < range.end(); ++s) {
                               Vec4f q[4];
                               absolute_radii(sources[s], q);
-                              first_chord[s + 1] = static_cast<uint32_t>(segment_chords(q, options));
+                              first_chord[s + 1] =
+                                  static_cast<uint32_t>(segment_chords(q, options));
                           }
                       });
     uint64_t total = 0;
@@ -211,7 +218,6 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
         total += first_chord[s];
         first_chord[s] = static_cast<uint32_t>(total);
     }
-    const size_t chords = first_chord[nseg];
     // Embree indexes primitives and vertices with 32 bits.
     if (total + nseg > std::numeric_limits<uint32_t>::max()) {
         std::lock_guard lock(impl.error_mutex);
@@ -219,6 +225,7 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
             impl.first_error = fmt::format("{} curve chords are more than Embree can index", total);
         return;
     }
+    const size_t chords = first_chord[nseg];
     RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
     auto* v = static_cast<Vec4f*>(rtcSetNewGeometryBuffer(
         geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), chords + nseg));
@@ -231,6 +238,7 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
     data->segment_of_prim.resize(chords);
     tbb::parallel_for(
         tbb::blocked_range<size_t>(0, nseg, 1024), [&](const tbb::blocked_range<size_t>& range) {
+            const FlushToZeroScope ftz;
             for (size_t s = range.begin(); s < range.end(); ++s) {
                 Vec4f q[4];
                 absolute_radii(sources[s], q);
@@ -367,8 +375,10 @@ void OcclusionScene::Impl::index_skip_keys() {
     for (const auto& g : geoms)
         if (g->is_curves()) segments += g->entry_of_prim.size();
     if (segments == 0) return;
+    // More slots than segments, so every probe sequence meets an empty one and ends.
     size_t size = 16;
     while (size < segments + segments / 4) size *= 2;
+    TRESS_CHECK(size > segments);
     skip_ranges.assign(size, SkipRange{});
     const size_t mask = size - 1;
     std::vector<uint32_t> first_prim;
@@ -390,11 +400,13 @@ void OcclusionScene::Impl::index_skip_keys() {
                 occluder_key(e.id, e.first_segment + static_cast<uint32_t>(p - e.first_prim));
             size_t i = static_cast<size_t>(key) & mask;
             while (skip_ranges[i].count != 0 && skip_ranges[i].key != key) i = (i + 1) & mask;
-            // A key met twice, or ids beyond the slot's fields: keys are compared instead.
+            // A key met twice, or ids beyond the slot's fields: keys are compared instead, and
+            // the table is not needed.
             if (skip_ranges[i].count != 0 || g->geom_id > 0xffffu ||
                 first_prim[p + 1] - first_prim[p] > 0xffffu) {
                 skip_keys_ambiguous = true;
-                continue;
+                skip_ranges.clear();
+                return;
             }
             skip_ranges[i] = {key, first_prim[p], static_cast<uint16_t>(g->geom_id),
                               static_cast<uint16_t>(first_prim[p + 1] - first_prim[p])};

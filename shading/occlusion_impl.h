@@ -39,7 +39,7 @@ enum class GeomKind { triangles, spheres, flat_curves, oriented_curves };
 // One OccluderSet entry as the filter sees it.
 struct Entry {
     uint64_t id = 0;
-    uint32_t first_prim = 0;     // first Embree primitive of the entry
+    uint32_t first_prim = 0;     // first primitive of the entry (curves: its first segment)
     uint32_t first_segment = 0;  // curves: key offset (OccluderSet::Curves::first_segment)
     float max_error = 0.0f;      // surfaces: tessellation error bound
 };

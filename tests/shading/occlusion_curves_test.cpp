@@ -161,10 +161,11 @@ TEST(OcclusionCurves, ABentFibreShadowsWithinTheToleranceOfTheTrueCurve) {
     OccluderSet set;
     set.curves.push_back(curves_of(q, 1));
     // Inside the fibre (0.8 radii from the curve) every ray is blocked, outside (1.2 radii)
-    // none: the chords are within 0.1 radii of the curve.
-    // The defaults (flat Bezier at Embree's maximum rate, 16 quads) meet it too.
+    // none: the chords are within 0.1 radii of the curve. The defaults (chords within a quarter
+    // radius: 10 here, each well inside it) and flat Bezier at Embree's maximum rate of 16 quads
+    // meet it too.
     for (const OcclusionBuildOptions& o :
-         {linear_options(), bezier_adaptive(), OcclusionBuildOptions{}}) {
+         {linear_options(), bezier_adaptive(), bezier_fixed(16), OcclusionBuildOptions{}}) {
         SCOPED_TRACE(static_cast<int>(o.curves) * 100 + o.bezier_rate);
         const auto scene = build(set, o);
         for (float side : {1.0f, -1.0f}) {
@@ -206,8 +207,8 @@ TEST(OcclusionCurves, TheSkipKeyCoversEveryChordOfItsSegment) {
     // A second, straight segment of the same strand far away (key 4).
     for (int k = 0; k < 4; ++k) c.cvs.emplace_back(5.0f + k, 5.0f, 0.0f, r);
     set.curves.push_back(c);
-    for (const OcclusionBuildOptions& o :
-         {linear_options(), bezier_adaptive(), bezier_fixed(4), OcclusionBuildOptions{}}) {
+    for (const OcclusionBuildOptions& o : {linear_options(), bezier_adaptive(), bezier_fixed(4),
+                                           bezier_fixed(16), OcclusionBuildOptions{}}) {
         SCOPED_TRACE(static_cast<int>(o.curves) * 100 + o.bezier_rate);
         const auto scene = build(set, o);
         int own_hits = 0, unkeyed_hits = 0, other_key_hits = 0;
@@ -237,18 +238,19 @@ TEST(OcclusionCurves, ASemiTransparentSegmentCountsOnceAcrossItsChords) {
     const std::array<Vec4f, 4> q = bent_segment(r);
     OccluderSet set;
     set.curves.push_back(curves_of(q, 1, Color3f(op)));
-    const int n = linear_chord_count(q.data(), 0.1f * r, 64);
-    ASSERT_GT(n, 2);
-    for (const OcclusionBuildOptions& o :
-         {linear_options(), bezier_adaptive(), bezier_fixed(4), OcclusionBuildOptions{}}) {
+    ASSERT_GT(linear_chord_count(q.data(), 0.1f * r, 64), 2);
+    for (const OcclusionBuildOptions& o : {linear_options(), bezier_adaptive(), bezier_fixed(4),
+                                           bezier_fixed(16), OcclusionBuildOptions{}}) {
         SCOPED_TRACE(static_cast<int>(o.curves) * 100 + o.bezier_rate);
         const auto scene = build(set, o);
         // Along z through the joints of the chords or of Embree's quads (the points at
-        // parameters i / m; linear 43 chords, adaptive Bezier 16 quads, its maximum, fixed rates
-        // 4 and 16), half a radius toward the inside of the bend, where both neighbours cover
-        // the point.
-        const int m = o.curves == CurveOccluders::linear ? n : o.bezier_rate > 0 ? o.bezier_rate
-                                                                                 : 16;
+        // parameters i / m; linear 43 chords at a tenth of the radius and 16 at the default
+        // quarter, adaptive Bezier 16 quads, its maximum, fixed rates 4 and 16), half a radius
+        // toward the inside of the bend, where both neighbours cover the point.
+        const int m = o.curves == CurveOccluders::linear
+                          ? linear_chord_count(q.data(), o.chord_tolerance * r, o.max_chords)
+                      : o.bezier_rate > 0 ? o.bezier_rate
+                                          : 16;
         for (int i = 1; i < m; ++i) {
             const float t = float(i) / m;
             const Vec3f tangent = glm::normalize(Vec3f(bezier_derivative(q, t)));
@@ -305,9 +307,10 @@ TEST(OcclusionCurves, BuildOptionsFlagsMemoryAndTheOverride) {
 // finds the segment a ray leaves from a table of every segment's primitives: every chord must
 // still answer for its own cubic segment. Three strands' worth of entries with thousands of
 // segments of different bends (1 to 16 chords), invalid segments between them (each starts a new
-// entry) and key offsets, opaque and semi-transparent: a ray through a point of a segment is free
-// with that segment's key and crosses it once with its neighbour's, a ray halfway between two
-// segments is free, and the chords are exactly linear_chord_count's.
+// entry), key offsets and normal-oriented strands beside them, opaque and semi-transparent: a ray
+// through a point of a segment is free with that segment's key and crosses it once with a
+// neighbouring segment's, a ray halfway between two segments is free, and the chords are
+// exactly linear_chord_count's.
 TEST(OcclusionCurves, ChordsOfThousandsOfSegmentsKeepTheirKeys) {
     const float r = 0.004f;
     OcclusionBuildOptions o;
@@ -338,11 +341,31 @@ TEST(OcclusionCurves, ChordsOfThousandsOfSegmentsKeepTheirKeys) {
                 expected_chords +=
                     linear_chord_count(q.data(), o.chord_tolerance * r, o.max_chords);
                 const uint64_t key = occluder_key(id, c.first_segment + s);
+                // A neighbour that exists: the next segment, or the previous before a skipped one.
+                const int next = s % 7 == 2 || s + 1 == nseg ? s - 1 : s + 1;
+                const uint64_t other = occluder_key(id, c.first_segment + next);
                 for (float t : {0.05f, 0.3f, 0.5f, 0.7f, 0.95f})
-                    probes.push_back({Vec3f(bezier(q, t)), key, key + 1});
+                    probes.push_back({Vec3f(bezier(q, t)), key, other});
             }
             set.curves.push_back(c);
         }
+        // Normal-oriented strands beside them (a Bezier geometry of their own in the table).
+        OccluderSet::Curves oriented;
+        oriented.id = 20;
+        if (opacity < 1.0f) oriented.opacity = {Color3f(opacity)};
+        for (int s = 0; s < 50; ++s) {
+            const float y = 0.05f * s - 50.0f;
+            for (int k = 0; k < 4; ++k) {
+                oriented.cvs.emplace_back(0.33f * k, y, 0.0f, r);
+                oriented.normals.emplace_back(0.0f, 0.0f, -1.0f);
+            }
+            const std::array<Vec4f, 4> q = {oriented.cvs[4 * s], oriented.cvs[4 * s + 1],
+                                            oriented.cvs[4 * s + 2], oriented.cvs[4 * s + 3]};
+            for (float t : {0.05f, 0.5f, 0.95f})
+                probes.push_back({Vec3f(bezier(q, t)), occluder_key(20, s),
+                                  occluder_key(20, s == 49 ? 48 : s + 1)});
+        }
+        set.curves.push_back(oriented);
         const auto before = stats::snapshot();
         const auto scene = build(set, o);
         const auto after = stats::snapshot();
@@ -350,7 +373,7 @@ TEST(OcclusionCurves, ChordsOfThousandsOfSegmentsKeepTheirKeys) {
         EXPECT_EQ(after.at("occlusion/linear curve chords").value -
                       (b == before.end() ? 0 : b->second.value),
                   expected_chords);
-        EXPECT_EQ(scene->curve_primitive_count(), size_t(expected_chords));
+        EXPECT_EQ(scene->curve_primitive_count(), size_t(expected_chords) + 50);
         int own_blocked = 0, other_wrong = 0, between_blocked = 0;
         for (const Probe& pr : probes) {
             const Vec3f from = pr.p - Vec3f(0, 0, 1), gap = pr.p + Vec3f(0, 0.025f, -1);
@@ -393,14 +416,17 @@ TEST(OcclusionCurves, ASkipKeyNamingTwoSegmentsIgnoresBoth) {
         EXPECT_EQ(scene->transmittance(make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0),
                                                        occluder_key(5, 3))),
                   Color3f(0.0f));
-        // The batch path agrees.
+        // The batch and packet paths agree.
         const ShadowRay rays[2] = {
             make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0), occluder_key(5, 2)),
             make_shadow_ray(from, Vec3f(0, 0, 1), 4.0f, 0.0f, Vec3f(0), occluder_key(5, 3))};
-        Color3f out[2];
+        Color3f out[2], packed[2];
         scene->transmittance(rays, 2, out);
         EXPECT_EQ(out[0], Color3f(1.0f));
         EXPECT_EQ(out[1], Color3f(0.0f));
+        scene->transmittance_packets(rays, 2, packed, RayCoherence::incoherent);
+        EXPECT_EQ(packed[0], Color3f(1.0f));
+        EXPECT_EQ(packed[1], Color3f(0.0f));
     }
 }
 

@@ -38,8 +38,9 @@ struct RenderOptions {
     int light_samples_override = 0;                ///< --light-samples (0: the attributes')
     std::vector<std::string> aovs;                 ///< AOV names requested (--aov, DisplayChannel)
     /// The occlusion scene's build options: Option "tress" "string occlusioncurves"
-    /// ["bezier"|"linear"], "int occlusionbezierrate" [0..16], "float occlusionchordtolerance"
-    /// (> 0, a fraction of the fibre radius), "string occlusionquality" ["low"|"medium"|"high"]
+    /// ["linear"|"bezier"], "float occlusionchordtolerance" (> 0, a fraction of the fibre
+    /// radius), "int occlusionmaxchords" [1..64], "float occlusionchordmemory" (MB, >= 0),
+    /// "int occlusionbezierrate" [0..16], "string occlusionquality" ["low"|"medium"|"high"]
     /// (docs/occlusion.md). render() passes them to OcclusionScene::build.
     OcclusionBuildOptions occlusion;
     /// Shadow-ray Russian roulette: Option "tress" "float shadowroulette" [f], f >= 0 times the

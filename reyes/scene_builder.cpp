@@ -98,6 +98,16 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
         else
             o.max_chords = chords;
     }
+    if (const rib::Param* p = number("occlusionchordmemory", false)) {
+        const float mb = p->floats[0];
+        if (!(mb >= 0.0f) || !std::isfinite(mb))
+            diag.error(p->loc, r.name,
+                       fmt::format("occlusionchordmemory {} must be a non-negative number of MB "
+                                   "(0: no limit)",
+                                   mb));
+        else
+            o.chord_memory_limit_mb = mb;
+    }
     if (const rib::Param* p = number("occlusionchordtolerance", false)) {
         const float tolerance = p->floats[0];
         if (!(tolerance > 0.0f) || !std::isfinite(tolerance))

@@ -32,6 +32,11 @@ namespace {
 
 const stats::Counter s_occ_segments("occlusion/curve segments");
 const stats::Counter s_occ_chords("occlusion/linear curve chords");
+const stats::Counter s_occ_bezier_fallback(
+    "occlusion/curve segments as Bezier (chords over their memory limit)");
+// What a chord costs: its vertex (16 bytes and 1/n of the segment's last), index and segment
+// (4 + 4), and Embree's BVH over it; measured ~42 bytes on the lit frame (docs/occlusion.md).
+constexpr double k_bytes_per_chord = 44.0;
 const stats::Counter s_occ_triangles("occlusion/triangles");
 const stats::Counter s_occ_spheres("occlusion/spheres");
 const stats::Counter s_occ_skipped("occlusion/invalid occluder elements skipped");
@@ -196,8 +201,10 @@ int segment_chords(const Vec4f* q, const OcclusionBuildOptions& options) {
 // OccluderSet, in primitive order) as one linear-curve geometry. The counts come first, so the
 // chords are written once, in parallel, straight into Embree's buffers: a growing vector of
 // millions of chords cost more than Embree's own build in page faults and copies (session 10).
-void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const Vec4f*>& sources,
-                           const OcclusionBuildOptions& options, std::unique_ptr<GeomData> data) {
+// Returns false, building nothing, when the chords would take more memory than
+// OcclusionBuildOptions::chord_memory_limit_mb: the caller then builds Bezier curves.
+bool build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const Vec4f*>& sources,
+                           const OcclusionBuildOptions& options, std::unique_ptr<GeomData>& data) {
     const size_t nseg = sources.size();
     // first_chord[s]: the segment's first chord; its vertices start at first_chord[s] + s.
     std::vector<uint32_t> first_chord(nseg + 1, 0);
@@ -223,9 +230,17 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
         std::lock_guard lock(impl.error_mutex);
         if (impl.first_error.empty())
             impl.first_error = fmt::format("{} curve chords are more than Embree can index", total);
-        return;
+        return true;
     }
     const size_t chords = first_chord[nseg];
+    const double megabytes = double(chords) * k_bytes_per_chord / double(1 << 20);
+    if (options.chord_memory_limit_mb > 0.0 && megabytes > options.chord_memory_limit_mb) {
+        log::warning("hair shadows: {} chords would take ~{:.0f} MB, over occlusionchordmemory "
+                     "{:.0f} MB; the {} segments are traced as Bezier curves instead",
+                     chords, megabytes, options.chord_memory_limit_mb, nseg);
+        s_occ_bezier_fallback.add(static_cast<int64_t>(nseg));
+        return false;
+    }
     RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE);
     auto* v = static_cast<Vec4f*>(rtcSetNewGeometryBuffer(
         geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(Vec4f), chords + nseg));
@@ -233,7 +248,7 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
         geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(uint32_t), chords));
     if (!v || !idx) {
         rtcReleaseGeometry(geom);
-        return;
+        return true;
     }
     data->segment_of_prim.resize(chords);
     tbb::parallel_for(
@@ -260,6 +275,7 @@ void build_linear_geometry(OcclusionScene::Impl& impl, const std::vector<const V
     s_occ_segments.add(static_cast<int64_t>(nseg));
     s_occ_chords.add(static_cast<int64_t>(chords));
     if (attach(impl, geom, std::move(data))) impl.curve_prims += chords;
+    return true;
 }
 
 // Embree 3.13 intersects a flat Bezier segment as at most this many quads, whatever the rate
@@ -337,9 +353,16 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     }
     if (data->entry_of_prim.empty()) return;
     if (!any_transparent) data->opacity.clear();
+    // The tessellation rate of a fixed-rate geometry (Embree's largest for the chord fallback).
+    int fixed_rate = std::clamp(options.bezier_rate, 1, k_max_bezier_rate);
     if (linear) {
-        build_linear_geometry(impl, chord_sources, options, std::move(data));
-        return;
+        if (build_linear_geometry(impl, chord_sources, options, data)) return;
+        for (const Vec4f* source : chord_sources) {
+            Vec4f q[4];
+            absolute_radii(source, q);
+            cvs.insert(cvs.end(), q, q + 4);
+        }
+        if (options.bezier_rate <= 0) fixed_rate = k_max_bezier_rate;
     }
     const size_t nseg = cvs.size() / 4;
     RTCGeometry geom =
@@ -360,10 +383,7 @@ void build_curves(OcclusionScene::Impl& impl, const OccluderSet& set, bool orien
     std::memcpy(v, cvs.data(), cvs.size() * sizeof(Vec4f));
     for (size_t s = 0; s < nseg; ++s) idx[s] = static_cast<uint32_t>(4 * s);
     if (oriented) std::memcpy(nv, normals.data(), normals.size() * sizeof(Vec3f));
-    if (!oriented) {
-        const int fixed = std::clamp(options.bezier_rate, 1, k_max_bezier_rate);
-        rtcSetGeometryTessellationRate(geom, float(rate > 0 ? rate : fixed));
-    }
+    if (!oriented) rtcSetGeometryTessellationRate(geom, float(rate > 0 ? rate : fixed_rate));
     s_occ_segments.add(static_cast<int64_t>(nseg));
     if (attach(impl, geom, std::move(data))) impl.curve_prims += nseg;
 }

@@ -27,6 +27,7 @@ void expect_default(const OcclusionBuildOptions& o) {
     EXPECT_EQ(o.bezier_rate, d.bezier_rate);
     EXPECT_EQ(o.chord_tolerance, d.chord_tolerance);
     EXPECT_EQ(o.max_chords, d.max_chords);
+    EXPECT_EQ(o.chord_memory_limit_mb, d.chord_memory_limit_mb);
     EXPECT_EQ(o.quality, d.quality);
 }
 
@@ -38,6 +39,7 @@ TEST(OcclusionOptions, DefaultsWithoutTheOption) {
     EXPECT_EQ(l.scene.options.occlusion.curves, CurveOccluders::linear);
     EXPECT_EQ(l.scene.options.occlusion.chord_tolerance, 0.25f);
     EXPECT_EQ(l.scene.options.occlusion.max_chords, 16);
+    EXPECT_EQ(l.scene.options.occlusion.chord_memory_limit_mb, 4096.0);
     EXPECT_EQ(l.scene.options.occlusion.bezier_rate, 16);
 }
 
@@ -45,7 +47,7 @@ TEST(OcclusionOptions, EveryParameterLands) {
     const test::LoadedRib l = load_option(
         "\"string occlusioncurves\" \"linear\" \"int occlusionbezierrate\" 8 "
         "\"float occlusionchordtolerance\" 0.5 \"string occlusionquality\" \"high\" "
-        "\"int occlusionmaxchords\" 40");
+        "\"int occlusionmaxchords\" 40 \"float occlusionchordmemory\" 512");
     ASSERT_TRUE(l.ok);
     EXPECT_TRUE(l.messages.empty());
     const OcclusionBuildOptions& o = l.scene.options.occlusion;
@@ -53,6 +55,7 @@ TEST(OcclusionOptions, EveryParameterLands) {
     EXPECT_EQ(o.bezier_rate, 8);
     EXPECT_EQ(o.chord_tolerance, 0.5f);
     EXPECT_EQ(o.max_chords, 40);
+    EXPECT_EQ(o.chord_memory_limit_mb, 512.0);
     EXPECT_EQ(o.quality, OcclusionBuildQuality::high);
     // Rate 0 (per segment) and the other names.
     const test::LoadedRib m = load_option(
@@ -106,6 +109,9 @@ TEST(OcclusionOptions, BadValuesAreLocatedErrorsThatKeepTheDefault) {
          "t.rib:1:16: error: occlusionmaxchords 65 is outside 1..64 [Option]"},
         {"\"float occlusionmaxchords\" 8",
          "t.rib:1:16: error: \"occlusionmaxchords\" must be one int [Option]"},
+        {"\"float occlusionchordmemory\" -1",
+         "t.rib:1:16: error: occlusionchordmemory -1 must be a non-negative number of MB (0: no "
+         "limit) [Option]"},
     };
     for (const Case& c : cases) {
         const test::LoadedRib l = load_option(c.params);

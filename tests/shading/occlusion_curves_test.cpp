@@ -290,6 +290,25 @@ TEST(OcclusionCurves, BuildOptionsFlagsMemoryAndTheOverride) {
             }
     // The options are the caller's: Bezier segments stay one primitive each.
     EXPECT_EQ(build(set, bezier_fixed(4))->curve_primitive_count(), 2u);
+    // Chords over their memory limit are traced as Bezier curves (counted), still shadowing;
+    // a limit of 0 is none.
+    for (const double limit : {1e-6, 0.0}) {
+        SCOPED_TRACE(limit);
+        OcclusionBuildOptions o = linear_options();
+        o.chord_memory_limit_mb = limit;
+        const auto before = stats::snapshot();
+        const auto scene = build(set, o);
+        const auto after = stats::snapshot();
+        const char* name = "occlusion/curve segments as Bezier (chords over their memory limit)";
+        const auto b = before.find(name);
+        const auto a = after.find(name);
+        const int64_t fallback = (a == after.end() ? 0 : a->second.value) -
+                                 (b == before.end() ? 0 : b->second.value);
+        EXPECT_EQ(fallback, limit > 0.0 ? 1 : 0);
+        EXPECT_EQ(scene->curve_primitive_count(), limit > 0.0 ? 2u : size_t(n + 1));
+        EXPECT_EQ(scene->transmittance(Vec3f(0, 0.975f, -1), Vec3f(0, 0, 1), 0.0f, 2.0f),
+                  Color3f(0.0f));
+    }
     EXPECT_EQ(build(set, linear_options())->curve_primitive_count(), size_t(n + 1));
     // Statistics: chords are counted besides the segments.
     const auto before = stats::snapshot();

@@ -80,44 +80,31 @@ void parse_occlusion_options(const rib::Request& r, Diagnostics& diag,
         o.curves = k == 0 ? CurveOccluders::bezier : CurveOccluders::linear;
     if (const int k = one_of("occlusionquality", {"low", "medium", "high"}); k >= 0)
         o.quality = static_cast<OcclusionBuildQuality>(k);
-    if (const rib::Param* p = number("occlusionbezierrate", true)) {
-        const int rate = p->ints[0];
-        if (rate < 0 || rate > 16)
+    // One number: set it when `valid`, else a located error "<name> <value> <problem>".
+    auto checked = [&](const char* name, bool integer, auto valid, const char* problem,
+                       auto& field) {
+        const rib::Param* p = number(name, integer);
+        if (!p) return;
+        const auto value = integer ? double(p->ints[0]) : double(p->floats[0]);
+        if (!std::isfinite(value) || !valid(value))
             diag.error(p->loc, r.name,
-                       fmt::format("occlusionbezierrate {} is outside 0..16 (0: per segment from "
-                                   "occlusionchordtolerance)",
-                                   rate));
+                       integer ? fmt::format("{} {} {}", name, p->ints[0], problem)
+                               : fmt::format("{} {} {}", name, p->floats[0], problem));
         else
-            o.bezier_rate = rate;
-    }
-    if (const rib::Param* p = number("occlusionmaxchords", true)) {
-        const int chords = p->ints[0];
-        if (chords < 1 || chords > 64)
-            diag.error(p->loc, r.name,
-                       fmt::format("occlusionmaxchords {} is outside 1..64", chords));
-        else
-            o.max_chords = chords;
-    }
-    if (const rib::Param* p = number("occlusionchordmemory", false)) {
-        const float mb = p->floats[0];
-        if (!(mb >= 0.0f) || !std::isfinite(mb))
-            diag.error(p->loc, r.name,
-                       fmt::format("occlusionchordmemory {} must be a non-negative number of MB "
-                                   "(0: no limit)",
-                                   mb));
-        else
-            o.chord_memory_limit_mb = mb;
-    }
-    if (const rib::Param* p = number("occlusionchordtolerance", false)) {
-        const float tolerance = p->floats[0];
-        if (!(tolerance > 0.0f) || !std::isfinite(tolerance))
-            diag.error(p->loc, r.name,
-                       fmt::format("occlusionchordtolerance {} must be a positive fraction of the "
-                                   "fibre radius",
-                                   tolerance));
-        else
-            o.chord_tolerance = tolerance;
-    }
+            field = static_cast<std::remove_reference_t<decltype(field)>>(value);
+    };
+    checked(
+        "occlusionbezierrate", true, [](double v) { return v >= 0 && v <= 16; },
+        "is outside 0..16 (0: per segment from occlusionchordtolerance)", o.bezier_rate);
+    checked(
+        "occlusionmaxchords", true, [](double v) { return v >= 1 && v <= 64; },
+        "is outside 1..64", o.max_chords);
+    checked(
+        "occlusionchordmemory", false, [](double v) { return v >= 0; },
+        "must be a non-negative number of MB (0: no limit)", o.chord_memory_limit_mb);
+    checked(
+        "occlusionchordtolerance", false, [](double v) { return v > 0; },
+        "must be a positive fraction of the fibre radius", o.chord_tolerance);
 }
 
 // Option "tress" "float shadowroulette" (shading/shadow_roulette.h): a bad value is a located

@@ -73,9 +73,14 @@ struct Integrator::Work {
     std::vector<LightSample> light_samples;  // and its samples
     // One vertex's roulette chain: its samples below the threshold, in chain order, their
     // probabilities and the selection.
-    // Each link is its direction key (roulette_order_key) above its pending index, so that one
-    // integer comparison orders by key, ties by index.
-    std::vector<uint64_t> chain;
+    struct Link {
+        uint32_t key, pending;  // direction key (roulette_order_key), pending index
+        double p;
+        bool operator<(const Link& o) const {
+            return key < o.key || (key == o.key && pending < o.pending);
+        }
+    };
+    std::vector<Link> chain;
     std::vector<double> chain_p;
     std::vector<uint8_t> traced;
     bool want_lobes = false;
@@ -263,20 +268,17 @@ void Integrator::roulette(uint64_t id, size_t first, size_t first_ray, Work& w) 
     for (size_t i = first, ray = first_ray; i < w.pending.size(); ++i) {
         if (!w.pending[i].shadowed) continue;
         const double p = roulette_probability(double(luminance(w.pending[i].c)), t);
-        if (p < 1.0)
-            w.chain.push_back(uint64_t(roulette_order_key(w.rays[ray].dir)) << 32 | uint32_t(i));
+        if (p < 1.0) w.chain.push_back({roulette_order_key(w.rays[ray].dir), uint32_t(i), p});
         ++ray;
     }
     if (w.chain.empty()) return;
     std::sort(w.chain.begin(), w.chain.end());
     w.chain_p.resize(w.chain.size());
     w.traced.resize(w.chain.size());
-    for (size_t j = 0; j < w.chain.size(); ++j)
-        w.chain_p[j] =
-            roulette_probability(double(luminance(w.pending[uint32_t(w.chain[j])].c)), t);
+    for (size_t j = 0; j < w.chain.size(); ++j) w.chain_p[j] = w.chain[j].p;
     systematic_selection(w.chain_p, roulette_offset(m_settings.seed, id), w.traced);
     for (size_t j = 0; j < w.chain.size(); ++j) {
-        Pending& pd = w.pending[uint32_t(w.chain[j])];
+        Pending& pd = w.pending[w.chain[j].pending];
         pd.weight = w.traced[j] ? float(1.0 / w.chain_p[j]) : 0.0f;
         w.dropped += !w.traced[j];
     }

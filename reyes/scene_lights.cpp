@@ -90,6 +90,15 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
         return true;
     }
     std::unique_ptr<Light> light;
+    // Keeps a built light, or reports why it could not be built (false: the request is done).
+    auto take = [&](auto built) {
+        if (!built) {
+            error(r, built.error);
+            return false;
+        }
+        light = std::move(built.light);
+        return true;
+    };
     const Mat4f& ctm = state().ctm;
     if (shader == "PxrDomeLight" || shader == "envlight") {
         EnvironmentLightDesc d;
@@ -107,12 +116,7 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
         d.color = c.color;
         d.render_from_light = ctm;
         d.camera_visible = c.camera;
-        auto built = make_environment_light(d, &m_diag, r.loc);
-        if (!built) {
-            error(r, built.error);
-            return true;
-        }
-        light = std::move(built.light);
+        if (!take(make_environment_light(d, &m_diag, r.loc))) return true;
     } else if (shader == "PxrRectLight" || shader == "PxrDiskLight" || shader == "PxrSphereLight") {
         AreaLightDesc d;
         d.shape = shader == "PxrRectLight" ? LightKind::rect
@@ -124,12 +128,7 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
         d.color = c.color;
         d.two_sided = c.two_sided;
         d.normalize = c.normalize;
-        auto built = make_area_light(d);
-        if (!built) {
-            error(r, built.error);
-            return true;
-        }
-        light = std::move(built.light);
+        if (!take(make_area_light(d))) return true;
         // Visible to the camera: the emitter's shape with its radiance, casting no shadow.
         if (c.camera) {
             auto attrs = attributes(r);
@@ -205,12 +204,7 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
         d.exposure = c.exposure;
         d.color = c.color;
         d.spot = spot;
-        auto built = make_area_light(d);
-        if (!built) {
-            error(r, built.error);
-            return true;
-        }
-        light = std::move(built.light);
+        if (!take(make_area_light(d))) return true;
         warn_once(r, shader + " sphere",
                   fmt::format("{} is rendered as a sphere of radius {:.3g} with the same "
                               "irradiance (Tress has no delta lights)",
@@ -248,12 +242,7 @@ bool SceneBuilder::handle_light(const rib::Request& r) {
                                   d.angle_deg, k_min_distant_angle_deg, k_min_distant_angle_deg));
             d.angle_deg = k_min_distant_angle_deg;
         }
-        auto built = make_distant_light(d);
-        if (!built) {
-            error(r, built.error);
-            return true;
-        }
-        light = std::move(built.light);
+        if (!take(make_distant_light(d))) return true;
     } else {
         warn_once(r, "light " + shader,
                   fmt::format("light \"{}\" is not supported (PxrDomeLight, envlight, PxrRectLight, "

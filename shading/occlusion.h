@@ -152,10 +152,10 @@ struct OcclusionBuildOptions {
     /// At most this many chords (linear) or quads (adaptive bezier) per cubic segment (1..64;
     /// "int occlusionmaxchords").
     int max_chords = 16;
-    /// linear: when the flat segments' chords would take more than this (MB, at ~44 bytes a
-    /// chord: about a million strands of the benchmark groom), they are traced as Bezier curves
-    /// (bezier_rate, 16 when it is 0) instead, with a warning; chords cost ~9x the memory of
-    /// Bezier segments. 0: no limit ("float occlusionchordmemory").
+    /// linear: when the flat segments' chords would take more than this (MB, at ~80 bytes a
+    /// chord, Embree's own count: about 600 k strands of the lit frame's groom), they are traced
+    /// as Bezier curves (bezier_rate, 16 when it is 0) instead, with a warning; chords take ~4x
+    /// Embree's memory of Bezier segments. 0: no limit ("float occlusionchordmemory").
     double chord_memory_limit_mb = 4096.0;
     /// bezier: Embree's tessellation rate for every flat segment (1..16: Embree 3.13 uses at most
     /// 16 quads; its own default, session 2's, is 4), or 0 for a rate per segment from

@@ -35,8 +35,9 @@ const stats::Counter s_occ_chords("occlusion/linear curve chords");
 const stats::Counter s_occ_bezier_fallback(
     "occlusion/curve segments as Bezier (chords over their memory limit)");
 // What a chord costs: its vertex (16 bytes and 1/n of the segment's last), index and segment
-// (4 + 4), and Embree's BVH over it; measured ~42 bytes on the lit frame (docs/occlusion.md).
-constexpr double k_bytes_per_chord = 44.0;
+// (4 + 4), and Embree's BVH over it. Embree's own count is 79 bytes a chord on occlusion_bench's
+// groom (`BM_Build`, docs/occlusion.md "Session 10"); the process's resident memory grows by less.
+constexpr double k_bytes_per_chord = 80.0;
 const stats::Counter s_occ_triangles("occlusion/triangles");
 const stats::Counter s_occ_spheres("occlusion/spheres");
 const stats::Counter s_occ_skipped("occlusion/invalid occluder elements skipped");

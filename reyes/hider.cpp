@@ -425,14 +425,18 @@ void BucketHider::light_visible(const ChunkLighter& lighter) {
     if (need.empty()) return;
     std::sort(need.begin(), need.end());
     need.erase(std::unique(need.begin(), need.end()), need.end());
-    std::vector<int>& chunks = m_chunks;
+    // Every grid's chunks (ascending), then one request per grid: all in one lighting call.
+    m_chunks.clear();
+    for (const auto& p : need) m_chunks.push_back(p.second);
+    m_requests.clear();
     for (size_t i = 0; i < need.size();) {
-        const ShadedGrid* g = need[i].first;
-        chunks.clear();
-        for (; i < need.size() && need[i].first == g; ++i) chunks.push_back(need[i].second);
-        if (lighter) lighter(*g, chunks);
-        else light_chunks(*g, chunks);
+        const size_t first = i;
+        for (const ShadedGrid* g = need[i].first; i < need.size() && need[i].first == g;) ++i;
+        m_requests.push_back({need[first].first,
+                              std::span<const int>(m_chunks.data() + first, i - first)});
     }
+    if (lighter) lighter(m_requests);
+    else light_chunks(m_requests);
 }
 
 void BucketHider::resolve(const ChunkLighter& lighter) {

@@ -58,11 +58,11 @@ public:
     void sample(const ShadedGrid& grid, uint64_t order);
     /// True when every sample under `raster` already has an opaque hit nearer than zmin.
     bool occluded(const Bounds2f& raster, float zmin) const;
-    /// Lights the given chunks of a deferred grid (light_chunks() or a wrapper of it).
-    using ChunkLighter = std::function<void(const ShadedGrid&, std::span<const int> chunks)>;
-    /// Lights the chunks the visible hits need (through `lighter`; empty: light_chunks()),
-    /// then colours every sample and composites the transparent fragments over the opaque hit
-    /// or background.
+    /// Lights the given chunks of deferred grids (light_chunks() or a wrapper of it).
+    using ChunkLighter = std::function<void(std::span<const GridChunks> grids)>;
+    /// Lights the chunks the visible hits need, of every grid at once (through `lighter`;
+    /// empty: light_chunks()), then colours every sample and composites the transparent
+    /// fragments over the opaque hit or background.
     void resolve(const ChunkLighter& lighter = {});
 
     int x0() const { return m_x0; }
@@ -127,9 +127,11 @@ private:
     };
     bool m_any_deferred = false;  // some sampled grid's lighting is deferred
     std::vector<Fragment> m_fragments;
-    // light_visible()'s (grid, chunk) pairs and one grid's chunks, kept for their capacity.
+    // light_visible()'s (grid, chunk) pairs, their chunks grid by grid and the grids' spans of
+    // them, kept for their capacity.
     std::vector<std::pair<const ShadedGrid*, int>> m_need;
     std::vector<int> m_chunks;
+    std::vector<GridChunks> m_requests;
     std::vector<FragmentHit> m_fragment_hits;
 };
 

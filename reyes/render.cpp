@@ -396,9 +396,9 @@ Image render(const Scene& scene, const RenderSettings& settings) {
             // time/hide less the lighting resolve asks for (time/shading has it).
             Clock::duration lighting{};
             const Clock::time_point resolve_start = Clock::now();
-            hider.resolve([&](const ShadedGrid& g, std::span<const int> chunks) {
+            hider.resolve([&](std::span<const GridChunks> grids) {
                 const Clock::time_point start = Clock::now();
-                light_chunks(g, chunks);
+                light_chunks(grids);
                 lighting += Clock::now() - start;
             });
             s_time_hide.add(std::chrono::duration_cast<std::chrono::nanoseconds>(

@@ -101,10 +101,9 @@ struct DeferredLighting {
                ids.capacity() * sizeof(uint64_t) + hair.capacity() * sizeof(HairParams) +
                size_t(chunks) * sizeof(std::atomic<uint8_t>) + sizeof(*this);
     }
-    /// Lights the given chunks into g: claims the unlit ones, lights them in one integrator call
-    /// (runs of consecutive chunks as ranges, one shadow-ray stream) and waits for those another
-    /// thread is lighting.
-    void light(const ShadedGrid& g, std::span<const int> chunks);
+    /// The shading-point ranges of `claimed` chunks (ascending): runs of consecutive chunks as
+    /// one range each; returns the number of shading points.
+    int ranges_of(std::span<const int> claimed, std::vector<Integrator::Range>& ranges) const;
     /// Lights the whole grid with one Integrator::shade() call (the path before deferral).
     void light_whole(const ShadedGrid& g) const;
     /// Stores the colours and lighting AOVs of shading points [first, first + m) into g, from
@@ -145,58 +144,137 @@ void DeferredLighting::light_whole(const ShadedGrid& g) const {
     store(g, 0, b.count, Ci, aov);
 }
 
-void DeferredLighting::light(const ShadedGrid& g, std::span<const int> wanted) {
-    // Each chunk is lit by the one thread that claims it; chunks another thread holds are
-    // waited for, and an exception while lighting fails them for their waiters too.
-    const int claimed_count = claims->light(wanted, [&](std::span<const int> claimed) {
-        const stats::ScopedTimer timer(s_shade_time);
-        const ShadingBatch b = batch();
-        std::call_once(pilot_once, [&] { ctx->integrator->choose_splits(material, b, splits); });
-        // Runs of consecutive chunks (claimed is ascending) as shading-point ranges. A vertex's
-        // colour does not depend on which others are lit with it (its samples and rays are its
-        // own), so it is the one a chunk-by-chunk lighting or shade() on the whole grid gives.
-        thread_local std::vector<Integrator::Range> ranges;
-        ranges.clear();
-        int m = 0;
-        for (int c : claimed) {
-            const int begin = c * chunk_rows * points_per_row;
-            const int end = std::min((c + 1) * chunk_rows, rows) * points_per_row;
-            if (!ranges.empty() && ranges.back().end == begin) ranges.back().end = end;
-            else ranges.push_back({begin, end});
-            m += end - begin;
-        }
-        const int stride = ctx->aov_floats;
-        // The integrator's AOVs go to a scratch record; only its slots are copied, so the
-        // geometric AOVs written at dicing stay.
-        thread_local std::vector<Color3f> Ci;
-        thread_local std::vector<float> aov;
-        Ci.assign(size_t(m), Color3f(0.0f));
-        aov.assign(size_t(m) * stride, 0.0f);
-        ctx->integrator->shade_ranges(material, b, splits, ranges, ctx->lighting, Ci.data(),
-                                      stride ? aov.data() : nullptr);
-        int k = 0;
-        for (const Integrator::Range& r : ranges) {
-            store(g, r.begin, r.end - r.begin, Ci, aov, k);
-            k += r.end - r.begin;
-        }
-        s_lighting_calls.add();
-    });
-    lit.fetch_add(claimed_count, std::memory_order_relaxed);
-    s_chunks_lit.add(claimed_count);
+int DeferredLighting::ranges_of(std::span<const int> claimed,
+                                std::vector<Integrator::Range>& ranges) const {
+    ranges.clear();
+    int m = 0;
+    for (int c : claimed) {
+        const int begin = c * chunk_rows * points_per_row;
+        const int end = std::min((c + 1) * chunk_rows, rows) * points_per_row;
+        if (!ranges.empty() && ranges.back().end == begin) ranges.back().end = end;
+        else ranges.push_back({begin, end});
+        m += end - begin;
+    }
+    return m;
 }
 
 int lighting_chunk_count(const ShadedGrid& g) { return g.deferred ? g.deferred->chunks : 0; }
 
+namespace {
+
+/// One grid's share of a light_chunks() call: the chunks it claimed and those it waits for.
+struct GridLighting {
+    const ShadedGrid* grid = nullptr;
+    std::vector<int> claimed, busy;
+    ShadingBatch batch;
+    std::vector<Integrator::Range> ranges;
+    size_t first = 0;  // its first shading point in the call's Ci and aov
+    int points = 0;
+};
+
+/// Lights the claimed chunks of parts (all of one ShadeContext) in one Integrator::shade_jobs()
+/// call and stores them into their grids. A vertex's colour does not depend on which others
+/// are lit with it (its samples and rays are its own), so it is the one chunk-by-chunk lighting
+/// or shade() on the whole grid gives.
+void light_claimed(std::span<GridLighting* const> parts) {
+    const ShadeContext& ctx = *parts.front()->grid->deferred->ctx;
+    const stats::ScopedTimer timer(s_shade_time);
+    size_t points = 0;
+    for (GridLighting* p : parts) {
+        DeferredLighting& d = *p->grid->deferred;
+        p->batch = d.batch();
+        // The mis splits, chosen once on the whole grid by whichever thread gets there first.
+        std::call_once(d.pilot_once,
+                       [&] { ctx.integrator->choose_splits(d.material, p->batch, d.splits); });
+        p->points = d.ranges_of(p->claimed, p->ranges);
+        p->first = points;
+        points += size_t(p->points);
+    }
+    // The integrator's AOVs go to a scratch record; only its slots are copied, so the geometric
+    // AOVs written at dicing stay.
+    const int stride = ctx.aov_floats;
+    thread_local std::vector<Color3f> Ci;
+    thread_local std::vector<float> aov;
+    thread_local std::vector<Integrator::Job> jobs;
+    Ci.assign(points, Color3f(0.0f));
+    aov.assign(points * size_t(stride), 0.0f);
+    jobs.clear();
+    for (const GridLighting* p : parts) {
+        const DeferredLighting& d = *p->grid->deferred;
+        jobs.push_back({&d.material, &p->batch, d.splits, p->ranges, Ci.data() + p->first,
+                        stride ? aov.data() + p->first * size_t(stride) : nullptr});
+    }
+    ctx.integrator->shade_jobs(jobs, ctx.lighting);
+    for (const GridLighting* p : parts) {
+        int k = static_cast<int>(p->first);
+        for (const Integrator::Range& r : p->ranges) {
+            p->grid->deferred->store(*p->grid, r.begin, r.end - r.begin, Ci, aov, k);
+            k += r.end - r.begin;
+        }
+    }
+    s_lighting_calls.add();
+}
+
+}  // namespace
+
+void light_chunks(std::span<const GridChunks> grids) {
+    // Claim first, light everything claimed (one integrator call per shading context: a render
+    // has one), publish, and only then wait for what other threads hold, so that two threads
+    // never wait on each other's claims. An exception fails every chunk claimed here (their
+    // waiters throw too) and propagates.
+    thread_local std::vector<GridLighting> parts;
+    thread_local std::vector<GridLighting*> group;
+    size_t used = 0;
+    for (const GridChunks& gc : grids) {
+        if (!gc.grid || !gc.grid->deferred) continue;
+        if (parts.size() == used) parts.emplace_back();
+        GridLighting& p = parts[used++];
+        p.grid = gc.grid;
+        p.claimed.clear();
+        p.busy.clear();
+        gc.grid->deferred->claims->claim(gc.chunks, p.claimed, p.busy);
+    }
+    const std::span<GridLighting> all(parts.data(), used);
+    try {
+        for (size_t begin = 0; begin < used;) {
+            group.clear();
+            const ShadeContext* ctx = nullptr;
+            size_t end = begin;
+            for (; end < used; ++end) {
+                GridLighting& p = all[end];
+                if (p.claimed.empty()) continue;
+                if (ctx && p.grid->deferred->ctx != ctx) break;
+                ctx = p.grid->deferred->ctx;
+                group.push_back(&p);
+            }
+            if (!group.empty()) light_claimed(group);
+            for (GridLighting* p : group) {
+                DeferredLighting& d = *p->grid->deferred;
+                d.claims->publish(p->claimed, true);
+                d.lit.fetch_add(static_cast<int>(p->claimed.size()), std::memory_order_relaxed);
+                s_chunks_lit.add(static_cast<int64_t>(p->claimed.size()));
+                p->claimed.clear();  // published: not failed by a later exception
+            }
+            begin = end;
+        }
+    } catch (...) {
+        for (GridLighting& p : all)
+            if (!p.claimed.empty()) p.grid->deferred->claims->publish(p.claimed, false);
+        throw;
+    }
+    for (const GridLighting& p : all) p.grid->deferred->claims->wait(p.busy);
+}
+
 void light_chunks(const ShadedGrid& g, std::span<const int> chunks) {
-    if (!g.deferred) return;
-    g.deferred->light(g, chunks);
+    const GridChunks one{&g, chunks};
+    light_chunks(std::span<const GridChunks>(&one, 1));
 }
 
 void light_all_chunks(const ShadedGrid& g) {
     if (!g.deferred) return;
     std::vector<int> all(size_t(g.deferred->chunks));
     for (int c = 0; c < g.deferred->chunks; ++c) all[size_t(c)] = c;
-    g.deferred->light(g, all);
+    light_chunks(g, all);
 }
 
 bool make_aov_spec(const std::string& name, const LightList& lights, AovSpec& out) {

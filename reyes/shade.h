@@ -6,9 +6,10 @@
 // vertex, docs/design.md "Memory"). A lit grid keeps, in its DeferredLighting, the vertex data
 // the integrator reads (not the Grid), and is lit later, in fixed chunks of rows of vertices, by
 // light_chunks() for the chunks a bucket's visible samples
-// need: each chunk once (a thread claims it atomically; the chunks one call claims are lit
-// together, runs of consecutive chunks as ranges of one Integrator::shade_ranges() call with one
-// shadow-ray stream), with the mis splits its pilot chose once on the whole grid
+// need: each chunk once (a thread claims it atomically; the chunks one call claims, of every
+// grid a bucket needs, are lit together in one Integrator::shade_jobs() call with one shadow-ray
+// stream, runs of consecutive chunks as ranges), with the mis splits its pilot chose once on the
+// whole grid
 // (Integrator::choose_splits), so a vertex's colour is the same whichever bucket asks first and
 // equals what one shade() call on the whole grid writes. Lit materials are handed to the
 // shading/ integrator as ShadingBatch views.
@@ -136,6 +137,16 @@ int lighting_chunk_count(const ShadedGrid& g);
 /// unlit ones in one integrator call; a call returns when they are all lit); nothing for a grid
 /// that is not deferred.
 void light_chunks(const ShadedGrid& g, std::span<const int> chunks);
+
+/// Some lighting chunks of one grid.
+struct GridChunks {
+    const ShadedGrid* grid = nullptr;
+    std::span<const int> chunks;
+};
+/// light_chunks() of several grids at once: the chunks nobody has claimed, of every grid, in
+/// one Integrator::shade_jobs() call (one shadow-ray stream; a bucket's grids trace their rays
+/// together), each vertex with the colour a light_chunks() call per grid gives, bit for bit.
+void light_chunks(std::span<const GridChunks> grids);
 
 /// Lights every chunk of a deferred grid.
 void light_all_chunks(const ShadedGrid& g);

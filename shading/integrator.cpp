@@ -60,18 +60,27 @@ struct VertexRange {
     uint32_t first = 0, end = 0;
     uint32_t light_samples = 0, bsdf_samples = 0, rays = 0;
     bool black = false;
+    bool lobes = false;  // its samples' per-lobe contributions are in Work::lobes, in order
 };
+
+bool wants_lobes(const AovLayout& layout, const Integrator::Job& job) {
+    if (!job.aov || job.material->kind != LitMaterial::Kind::hair) return false;
+    for (int k = 0; k < k_hair_lobe_count; ++k)
+        if (layout.lobe[k] >= 0) return true;
+    return false;
+}
 
 }  // namespace
 
 /// Everything one shade() call accumulates before tracing; reused per thread.
 struct Integrator::Work {
     std::vector<Pending> pending;
-    std::vector<std::array<Color3f, k_hair_lobe_count>> lobes;  // by pending index (lobe AOVs)
+    // The per-lobe contributions of the pending samples of vertices with lobe AOVs, in order.
+    std::vector<std::array<Color3f, k_hair_lobe_count>> lobes;
     std::vector<ShadowRay> rays;                                 // in pending order
     std::vector<Color3f> transmittance;                          // by ray
     std::vector<VertexRange> vertices;
-    std::vector<MisAllocation> splits;  // by position in the batch's light list
+    std::vector<MisAllocation> splits;  // shade()'s, by position in the batch's light list
     std::vector<Vec2f> light_u;             // one vertex's light-sample numbers (sample_n)
     std::vector<LightSample> light_samples;  // and its samples
     std::vector<Vec3f> light_wi;             // their directions
@@ -84,16 +93,16 @@ struct Integrator::Work {
     std::vector<double> sample_p;
     std::vector<double> chain_p;
     std::vector<uint8_t> traced;
-    bool want_lobes = false;
+    bool want_lobes = false;  // the vertices being sampled keep their lobes
     int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0, dropped = 0;
     double max_weight = 0.0, max_contribution = 0.0;
 
-    void reset(int count, bool lobes_wanted) {
+    void reset(int count) {
         pending.clear();
         lobes.clear();
         rays.clear();
         vertices.assign(size_t(count), VertexRange{});
-        want_lobes = lobes_wanted;
+        want_lobes = false;
         zero = miss = unreachable = nonfinite = black = dropped = 0;
         max_weight = max_contribution = 0.0;
     }
@@ -128,7 +137,8 @@ void Integrator::choose_splits(const LitMaterial& m, const ShadingBatch& b,
 }
 
 template <typename Bsdf>
-void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, int k,
+void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b,
+                               std::span<const MisAllocation> splits, int v, int k,
                                Work& w) const {
     const Strategy strategy = m_settings.strategy;
     const Vec3f p = b.P[v];
@@ -145,7 +155,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b, int v, i
         const int j = b.lights[li];
         const Light& light = m_lights.light(j);
         // mis: the split the grid's pilot chose for this light (shading/mis.h).
-        const MisAllocation& split = w.splits[li];
+        const MisAllocation& split = splits[li];
         const int nL = split.light_samples, nB = split.bsdf_samples;
         const LightTable table = strategy == Strategy::mis ? split.table : LightTable::full;
         LightPoint lp;
@@ -311,23 +321,21 @@ void Integrator::trace(Work& w, size_t first) const {
                                    w.transmittance.data() + first);
 }
 
-Integrator::Work& Integrator::start_work(const LitMaterial& m, int count,
-                                         const AovLayout& layout, const float* aov) {
+Integrator::Work& Integrator::start_work(int count) {
     thread_local Work w;
-    bool lobe_aovs = false;
-    for (int k = 0; k < k_hair_lobe_count; ++k) lobe_aovs |= layout.lobe[k] >= 0;
-    w.reset(count, lobe_aovs && aov && m.kind == LitMaterial::Kind::hair);
+    w.reset(count);
     return w;
 }
 
 void Integrator::shade(const LitMaterial& m, const ShadingBatch& b, const AovLayout& layout,
                        Color3f* Ci, float* aov) const {
     const stats::ScopedTimer timer(s_time);
-    Work& w = start_work(m, b.count, layout, aov);
+    Work& w = start_work(b.count);
     // mis: split each light's budget from a pilot; every strategy: the per-light sample counts.
     pick_splits(m, b, w.splits);
     const Range all{0, b.count};
-    shade_prepared(m, b, std::span<const Range>(&all, 1), layout, Ci, aov, w);
+    const Job job{&m, &b, w.splits, std::span<const Range>(&all, 1), Ci, aov};
+    shade_prepared(std::span<const Job>(&job, 1), layout, w);
 }
 
 void Integrator::shade_range(const LitMaterial& m, const ShadingBatch& b,
@@ -341,49 +349,59 @@ void Integrator::shade_ranges(const LitMaterial& m, const ShadingBatch& b,
                               std::span<const MisAllocation> splits,
                               std::span<const Range> ranges, const AovLayout& layout, Color3f* Ci,
                               float* aov) const {
-    TRESS_CHECK_EQ(splits.size(), b.lights.size());
-    int count = 0, previous_end = 0;
-    for (const Range& r : ranges) {
-        TRESS_CHECK(r.begin >= previous_end && r.begin <= r.end && r.end <= b.count);
-        previous_end = r.end;
-        count += r.end - r.begin;
-    }
-    const stats::ScopedTimer timer(s_time);
-    Work& w = start_work(m, count, layout, aov);
-    w.splits.assign(splits.begin(), splits.end());
-    shade_prepared(m, b, ranges, layout, Ci, aov, w);
+    const Job job{&m, &b, splits, ranges, Ci, aov};
+    shade_jobs(std::span<const Job>(&job, 1), layout);
 }
 
-void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
-                                std::span<const Range> ranges, const AovLayout& layout,
-                                Color3f* Ci, float* aov, Work& w) const {
-    // Sample every vertex (k: packed index, v: index in the batch); trace per vertex or, by
-    // default, all of them at once.
-    int k = 0;
-    for (const Range& r : ranges)
-        for (int v = r.begin; v < r.end; ++v, ++k) {
-            VertexRange& range = w.vertices[k];
-            range.first = static_cast<uint32_t>(w.pending.size());
-            const size_t first_ray = w.rays.size();
-            range.black =
-                !with_bsdf(m, b, v, [&](const auto& bsdf) { sample_vertex(bsdf, b, v, k, w); });
-            w.black += range.black;
-            range.end = static_cast<uint32_t>(w.pending.size());
-            if (m_settings.batching != RayBatching::grid) trace(w, first_ray);
+void Integrator::shade_jobs(std::span<const Job> jobs, const AovLayout& layout) const {
+    int count = 0;
+    for (const Job& job : jobs) {
+        TRESS_CHECK(job.material && job.batch);
+        TRESS_CHECK_EQ(job.splits.size(), job.batch->lights.size());
+        int previous_end = 0;
+        for (const Range& r : job.ranges) {
+            TRESS_CHECK(r.begin >= previous_end && r.begin <= r.end && r.end <= job.batch->count);
+            previous_end = r.end;
+            count += r.end - r.begin;
         }
+    }
+    const stats::ScopedTimer timer(s_time);
+    Work& w = start_work(count);
+    shade_prepared(jobs, layout, w);
+}
+
+void Integrator::shade_prepared(std::span<const Job> jobs, const AovLayout& layout,
+                                Work& w) const {
+    // Sample every vertex (k: packed index over the jobs, v: index in its batch); trace per
+    // vertex or, by default, all of them at once.
+    int k = 0;
+    for (const Job& job : jobs) {
+        const ShadingBatch& b = *job.batch;
+        w.want_lobes = wants_lobes(layout, job);
+        for (const Range& r : job.ranges)
+            for (int v = r.begin; v < r.end; ++v, ++k) {
+                VertexRange& range = w.vertices[k];
+                range.first = static_cast<uint32_t>(w.pending.size());
+                range.lobes = w.want_lobes;
+                const size_t first_ray = w.rays.size();
+                range.black = !with_bsdf(*job.material, b, v, [&](const auto& bsdf) {
+                    sample_vertex(bsdf, b, job.splits, v, k, w);
+                });
+                w.black += range.black;
+                range.end = static_cast<uint32_t>(w.pending.size());
+                if (m_settings.batching != RayBatching::grid) trace(w, first_ray);
+            }
+    }
     if (m_settings.batching == RayBatching::grid) trace(w, 0);
 
     // Accumulate: rays are in pending order; a sample the roulette dropped has no ray and
     // weight 0, a survivor's transmittance is scaled by its weight 1 / p (so the beauty, lobe
     // and per-light sums share it; the unshadowed estimate does not).
-    size_t ray = 0;
+    size_t ray = 0, lobe = 0;
     int64_t unneeded = 0;
-    const int count = static_cast<int>(w.vertices.size());
-    for (int v = 0; v < count; ++v) {
-        const VertexRange& range = w.vertices[v];
-        Ci[v] = Color3f(0.0f);
-        if (range.black) continue;
-        float* out = aov ? aov + size_t(v) * layout.stride : nullptr;
+    auto accumulate = [&](const VertexRange& range, bool hair, Color3f& Ci, float* out) {
+        Ci = Color3f(0.0f);
+        if (range.black) return;
         Color3f total(0.0f), unshadowed(0.0f);
         std::array<Color3f, k_hair_lobe_count> lobes{};
         for (uint32_t i = range.first; i < range.end; ++i) {
@@ -396,21 +414,23 @@ void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
             }
             total += pd.c * T;
             unshadowed += pd.c;
-            if (w.want_lobes)
-                for (int l = 0; l < k_hair_lobe_count; ++l) lobes[l] += w.lobes[i][l] * T;
+            if (range.lobes) {
+                for (int l = 0; l < k_hair_lobe_count; ++l) lobes[l] += w.lobes[lobe][l] * T;
+                ++lobe;
+            }
             if (out && !layout.per_light.empty() && layout.per_light[pd.light] >= 0) {
                 float* dst = out + layout.per_light[pd.light];
                 const Color3f c = pd.c * T;
                 dst[0] += c.x, dst[1] += c.y, dst[2] += c.z;
             }
         }
-        Ci[v] = total;
-        if (!out) continue;
+        Ci = total;
+        if (!out) return;
         auto put = [&](int offset, const Color3f& c) {
             if (offset >= 0) out[offset] = c.x, out[offset + 1] = c.y, out[offset + 2] = c.z;
         };
-        if (m.kind == LitMaterial::Kind::hair) {
-            if (w.want_lobes)
+        if (hair) {
+            if (range.lobes)
                 for (int l = 0; l < k_hair_lobe_count; ++l) put(layout.lobe[l], lobes[l]);
         } else {
             put(layout.diffuse, total);
@@ -418,10 +438,22 @@ void Integrator::shade_prepared(const LitMaterial& m, const ShadingBatch& b,
         put(layout.unshadowed, unshadowed);
         put(layout.samples,
             Color3f(float(range.light_samples), float(range.bsdf_samples), float(range.rays)));
+    };
+    // Each job's vertices are packed in its Ci and aov in range order.
+    size_t next = 0;
+    for (const Job& job : jobs) {
+        const bool hair = job.material->kind == LitMaterial::Kind::hair;
+        int n = 0;
+        for (const Range& r : job.ranges) n += r.end - r.begin;
+        for (int j = 0; j < n; ++j)
+            accumulate(w.vertices[next++], hair, job.Ci[j],
+                       job.aov ? job.aov + size_t(j) * layout.stride : nullptr);
     }
     TRESS_CHECK_EQ(ray, w.rays.size());
+    TRESS_CHECK_EQ(lobe, w.lobes.size());
 
-    // Statistics once per batch.
+    // Statistics once per call.
+    const int count = static_cast<int>(w.vertices.size());
     int64_t light_samples = 0, bsdf_samples = 0;
     for (const VertexRange& r : w.vertices) {
         light_samples += r.light_samples;

@@ -12,9 +12,9 @@
 // (shadow rays at most) per light and vertex, so strategies compare at equal cost. Sample streams
 // are Owen-scrambled Sobol (shading/sampler.h) seeded by the vertex id, the light and the
 // technique. Shadow rays that would carry nothing are never cast. Lights do not occlude each other.
-// The shadow rays of a whole batch (one grid) are traced together, in vertex order, after every
-// vertex has been sampled (docs/occlusion.md has the measurements against one call per vertex
-// and one rtcOccluded1 per ray). Optionally (IntegratorSettings::shadow_roulette), a vertex's
+// The shadow rays of a call (a grid, or with shade_jobs the grids a bucket needs) are traced
+// together, in vertex order, after every vertex has been sampled (docs/occlusion.md has the
+// measurements against one call per vertex, one per grid and one rtcOccluded1 per ray). Optionally (IntegratorSettings::shadow_roulette), a vertex's
 // samples whose unshadowed contribution is small beside its mean play Russian roulette for their
 // shadow ray (shading/shadow_roulette.h): unbiased, the survivors weighted by 1 / p in the beauty
 // and the lobe and per-light AOVs alike, the unshadowed AOV untouched.
@@ -27,8 +27,8 @@
 // heuristic weight (1 outside mis), L the light's radiance and n the technique's sample count.
 // For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
 // A grid may also be shaded in pieces (shade_range, or several at once with one ray stream:
-// shade_ranges) with the splits its pilot chose on the whole grid, so deferred shading lights
-// only the vertices the image needs, with shade()'s result. The mis pilot is shared by the grids
+// shade_ranges; several grids' pieces: shade_jobs) with the splits its pilot chose on the whole
+// grid, so deferred shading lights only the vertices the image needs, with shade()'s result. The mis pilot is shared by the grids
 // of one cell and lives in integrator_pilot.cpp (shading/mis.h "Shared pilot").
 // Thread-safety: an Integrator is immutable apart from its once-computed shared pilots; shade()
 // may run concurrently on different batches.
@@ -139,28 +139,37 @@ public:
     void shade_ranges(const LitMaterial& material, const ShadingBatch& batch,
                       std::span<const MisAllocation> splits, std::span<const Range> ranges,
                       const AovLayout& layout, Color3f* Ci, float* aov) const;
+    /// One batch's part of a shade_jobs() call: shade_ranges()'s arguments.
+    struct Job {
+        const LitMaterial* material = nullptr;
+        const ShadingBatch* batch = nullptr;
+        std::span<const MisAllocation> splits;
+        std::span<const Range> ranges;
+        Color3f* Ci = nullptr;
+        float* aov = nullptr;  ///< null: no AOV record for this job
+    };
+    /// shade_ranges() of several batches (e.g. the grids one bucket needs) with all their shadow
+    /// rays traced in one stream: bigger streams than one grid's, traced while the BVH nodes
+    /// the batches' rays share are still in cache. Each job's vertices get what shade_ranges()
+    /// on that job alone writes, bit for bit.
+    void shade_jobs(std::span<const Job> jobs, const AovLayout& layout) const;
 
 private:
     struct Work;
     /// choose_splits() without its timer (shade() times the whole batch).
     void pick_splits(const LitMaterial& material, const ShadingBatch& batch,
                      std::vector<MisAllocation>& splits) const;
-    /// This thread's reused Work (shade() and shade_ranges() share it), reset for `count`
-    /// vertices of material m (lobe AOVs kept when `layout` asks for them, there is an AOV
-    /// record and m is hair).
-    static Work& start_work(const LitMaterial& m, int count, const AovLayout& layout,
-                            const float* aov);
-    /// Samples, traces and accumulates the vertices of `ranges` of `batch` with work.splits
-    /// already chosen (work.vertices, Ci and aov packed in range order).
-    void shade_prepared(const LitMaterial& material, const ShadingBatch& batch,
-                        std::span<const Range> ranges, const AovLayout& layout, Color3f* Ci,
-                        float* aov, Work& work) const;
-    /// Draws vertex v's samples into work (contributions, and their shadow rays), as packed
-    /// vertex k of work.vertices; then plays the shadow-ray roulette on them and makes the rays
-    /// of those it kept.
+    /// This thread's reused Work (every shading call shares it), reset for `count` vertices.
+    static Work& start_work(int count);
+    /// Samples, traces and accumulates the vertices of the jobs' ranges (work.vertices packed
+    /// in job and range order, each job's Ci and aov in its range order).
+    void shade_prepared(std::span<const Job> jobs, const AovLayout& layout, Work& work) const;
+    /// Draws vertex v's samples into work (contributions, and their shadow rays) with the
+    /// batch's per-light `splits`, as packed vertex k of work.vertices; then plays the
+    /// shadow-ray roulette on them and makes the rays of those it kept.
     template <typename Bsdf>
-    void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch, int v, int k,
-                       Work& work) const;
+    void sample_vertex(const Bsdf& bsdf, const ShadingBatch& batch,
+                       std::span<const MisAllocation> splits, int v, int k, Work& work) const;
     /// The shadow-ray roulette on the shadowed samples of vertex `id` from pending index `first`
     /// on: reweights each to 1 / p or drops it (weight 0); their rays are made afterwards, for
     /// the samples it kept.

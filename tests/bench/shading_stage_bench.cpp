@@ -26,7 +26,9 @@
 // session-4 pilot per grid. Run:
 //   build-occ/tests/shading_stage_bench --benchmark_repetitions=3
 // SHADING_BENCH_RES overrides the image size (default 200), SHADING_BENCH_SAMPLES the light and
-// BSDF samples per light (default 8 each).
+// BSDF samples per light (default 8 each), SHADING_BENCH_ROULETTE the shadow-ray roulette's
+// fraction (Option "tress" "float shadowroulette"; 0: off, every sample's ray traced, so that
+// the ratio compares the shading stage with Embree on all the rays its estimate needs).
 #include <benchmark/benchmark.h>
 
 #include <sys/resource.h>
@@ -70,7 +72,11 @@ std::string scene_rib(bool environment) {
                     : "AttributeBegin\n Rotate 35 1 0 0\n Rotate -30 0 1 0\n Translate 0 0 -3\n"
                       " Scale 1.5 1.5 1\n Light \"PxrRectLight\" \"key\" \"float intensity\" [6] "
                       "\"int camera\" [0]\nAttributeEnd\n";
-    return "Format " + std::to_string(res) + " " + std::to_string(res) + " 1\n" +
+    const char* roulette = std::getenv("SHADING_BENCH_ROULETTE");
+    const std::string option =
+        roulette ? std::string("Option \"tress\" \"float shadowroulette\" [") + roulette + "]\n"
+                 : "";
+    return option + "Format " + std::to_string(res) + " " + std::to_string(res) + " 1\n" +
            "PixelSamples 4 4\nPixelFilter \"gaussian\" 2 2\nShadingRate 1\n"
            "Projection \"perspective\" \"fov\" 32\nTranslate 0 -0.15 6.5\nRotate -12 1 0 0\n"
            "Rotate 25 0 1 0\nWorldBegin\n" + light +

@@ -276,6 +276,72 @@ TEST(ShadowRoulette, RangesAndBatchingGiveTheSameColours) {
     EXPECT_EQ(std::memcmp(pv.data(), whole.data(), 64 * sizeof(Color3f)), 0);
 }
 
+TEST(ShadowRoulette, JobsOfSeveralBatchesGiveEachBatchItsOwnColoursAndAovs) {
+    // shade_jobs: a lambert batch (no lobes), hair pieces and more hair pieces without an AOV
+    // record, in one call with one ray stream, write what shade_ranges() writes for each job
+    // alone, bit for bit: colours and every AOV (lobes, unshadowed, per light, diffuse, samples).
+    const Bench bench(64);
+    IntegratorSettings s;
+    s.seed = 9;
+    s.shadow_roulette = 1.0f;
+    const Integrator integrator(bench.lights, bench.occlusion.get(), s);
+    AovLayout layout = bench.layout;
+    layout.diffuse = 21;
+    layout.samples = 24;
+    layout.stride = 27;
+    const ShadingBatch hair = bench.batch();
+    const std::vector<Vec3f> up(hair.count, Vec3f(0.0f, 1.0f, 0.0f));
+    ShadingBatch matte = hair;
+    matte.N = up.data();
+    matte.T = nullptr;
+    matte.width = nullptr;
+    LitMaterial lambert;
+    lambert.kind = LitMaterial::Kind::lambert;
+    lambert.albedo = Color3f(0.7f, 0.5f, 0.3f);
+    std::vector<MisAllocation> hair_splits, matte_splits;
+    integrator.choose_splits(bench.material, hair, hair_splits);
+    integrator.choose_splits(lambert, matte, matte_splits);
+    const std::vector<Integrator::Range> first{{0, 5}, {9, 30}}, all{{0, 64}}, last{{31, 64}};
+    struct Expected {
+        std::vector<Color3f> Ci;
+        std::vector<float> aov;
+    };
+    auto alone = [&](const LitMaterial& m, const ShadingBatch& b,
+                     const std::vector<MisAllocation>& splits,
+                     const std::vector<Integrator::Range>& ranges, bool with_aov) {
+        int n = 0;
+        for (const Integrator::Range& r : ranges) n += r.end - r.begin;
+        Expected e{std::vector<Color3f>(size_t(n)),
+                   std::vector<float>(with_aov ? size_t(n) * layout.stride : 0, 0.0f)};
+        integrator.shade_ranges(m, b, splits, ranges, layout, e.Ci.data(),
+                                with_aov ? e.aov.data() : nullptr);
+        return e;
+    };
+    const Expected a = alone(bench.material, hair, hair_splits, first, true);
+    const Expected b = alone(lambert, matte, matte_splits, all, true);
+    const Expected c = alone(bench.material, hair, hair_splits, last, false);
+    Expected ja{std::vector<Color3f>(a.Ci.size()), std::vector<float>(a.aov.size(), 0.0f)};
+    Expected jb{std::vector<Color3f>(b.Ci.size()), std::vector<float>(b.aov.size(), 0.0f)};
+    Expected jc{std::vector<Color3f>(c.Ci.size()), {}};
+    // The lambert job first: the hair job's lobes then start at a later sample than its own.
+    const std::vector<Integrator::Job> jobs{
+        {&lambert, &matte, matte_splits, all, jb.Ci.data(), jb.aov.data()},
+        {&bench.material, &hair, hair_splits, first, ja.Ci.data(), ja.aov.data()},
+        {&bench.material, &hair, hair_splits, last, jc.Ci.data(), nullptr}};
+    integrator.shade_jobs(jobs, layout);
+    auto same = [](const Expected& want, const Expected& got) {
+        return want.Ci.size() == got.Ci.size() && want.aov.size() == got.aov.size() &&
+               std::memcmp(want.Ci.data(), got.Ci.data(), want.Ci.size() * sizeof(Color3f)) == 0 &&
+               std::memcmp(want.aov.data(), got.aov.data(), want.aov.size() * sizeof(float)) == 0;
+    };
+    EXPECT_TRUE(same(a, ja));
+    EXPECT_TRUE(same(b, jb));
+    EXPECT_TRUE(same(c, jc));
+    // The lobes are there, and the lambert job wrote its diffuse AOV.
+    EXPECT_GT(luminance(at(ja.aov, layout.stride, 3, 0)), 0.0f);
+    EXPECT_GT(luminance(at(jb.aov, layout.stride, 3, 21)), 0.0f);
+}
+
 Image render_with(const std::string& rib, int threads, bool defer) {
     Diagnostics diag;
     diag.set_print(false);

@@ -68,6 +68,40 @@ TEST(ChunkClaims, EveryChunkIsLitOnceAndVisibleToEveryCaller) {
     EXPECT_GT(lit, k_chunks / 2);  // the windows cover most chunks
 }
 
+TEST(ChunkClaims, CallersOfSeveralGridsInOppositeOrdersNeverWaitOnEachOther) {
+    // reyes/shade.cpp's light_chunks() of several grids: claim on every grid, light, publish,
+    // then wait. Two threads wanting the same chunks of two grids in opposite orders, many
+    // times: each returns with every chunk it wanted lit, each chunk lit once (a thread that
+    // waited before publishing its own claims would leave both waiting for ever).
+    constexpr int k_chunks = 64, k_rounds = 300;
+    ChunkClaims a(k_chunks), b(k_chunks);
+    std::vector<std::atomic<int>> times(2 * k_chunks);
+    auto caller = [&](bool reversed) {
+        int missing = 0;
+        for (int r = 0; r < k_rounds; ++r) {
+            std::vector<int> wanted;
+            for (int k = 0; k < 5; ++k) wanted.push_back((r * 3 + k) % k_chunks);
+            ChunkClaims* grids[2] = {reversed ? &b : &a, reversed ? &a : &b};
+            std::vector<int> claimed[2], busy[2];
+            for (int g = 0; g < 2; ++g) grids[g]->claim(wanted, claimed[g], busy[g]);
+            for (int g = 0; g < 2; ++g) {
+                const int base = grids[g] == &a ? 0 : k_chunks;
+                for (int c : claimed[g]) times[base + c].fetch_add(1);
+                grids[g]->publish(claimed[g], true);
+            }
+            for (int g = 0; g < 2; ++g) grids[g]->wait(busy[g]);
+            for (int c : wanted) missing += !a.lit(c) + !b.lit(c);
+        }
+        return missing;
+    };
+    const int missing = within_bound([&] {
+        auto other = std::async(std::launch::async, caller, true);
+        return caller(false) + other.get();
+    });
+    EXPECT_EQ(missing, 0);
+    for (int c = 0; c < 2 * k_chunks; ++c) EXPECT_LE(times[c].load(), 1) << c;
+}
+
 TEST(ChunkClaims, ReturnsHowManyChunksTheCallLit) {
     ChunkClaims claims(8);
     int calls = 0;

@@ -34,24 +34,16 @@ constexpr int k_g = static_cast<int>(HairLobe::glint);
 
 constexpr float k_pi_over_2_lo = 4.37113883e-8f;  // float(pi/2) - pi/2
 
-template <typename T>
-struct SinCosOf {
-    T sin, cos;
-};
-using SinCos = SinCosOf<float>;
+using SinCos = SinCosOf<float>;  // reyes/util/fast_math.h
 
 /// sin and cos of |x| <= pi/4 by their Taylor series (to x^9 and x^10: truncation below 2e-9).
 /// T is float or __v4sf, as for polynomial_atan.
 template <typename T>
 [[gnu::always_inline]] inline SinCosOf<T> sincos_quarter_pi(T x) {
     const T x2 = x * x;
-    T s = x2 * (1.0f / 362880.0f) - 1.0f / 5040.0f;
-    s = s * x2 + 1.0f / 120.0f;
-    s = s * x2 - 1.0f / 6.0f;
-    T c = x2 * (-1.0f / 3628800.0f) + 1.0f / 40320.0f;
-    c = c * x2 - 1.0f / 720.0f;
-    c = c * x2 + 1.0f / 24.0f;
-    c = c * x2 - 0.5f;
+    const T s = horner(x2, 1.0f / 362880.0f, -1.0f / 5040.0f, 1.0f / 120.0f, -1.0f / 6.0f);
+    const T c =
+        horner(x2, -1.0f / 3628800.0f, 1.0f / 40320.0f, -1.0f / 720.0f, 1.0f / 24.0f, -0.5f);
     return {x + x * x2 * s, 1.0f + x2 * c};
 }
 

@@ -1,8 +1,9 @@
 // Elementary functions cheaper than libm's where Tress calls them millions of times a frame:
-// atan and atan2 by one polynomial (the hair model's angles, the lat-long texel of a direction)
-// and exp(-x) of four floats at once (the hair model's four Gaussian lobes). Each states its
-// error; every caller that must agree with another (sample, pdf and eval of one light or BSDF)
-// goes through the same function. Thread-safety: pure functions.
+// atan and atan2 by one polynomial (the hair model's angles, the lat-long texel of a direction),
+// exp(-x) of four floats at once (the hair model's four Gaussian lobes) and sine and cosine in
+// double precision, one or two at a time (the rectangle light's spherical-rectangle sampler).
+// Each states its error; every caller that must agree with another (sample, pdf and eval of one
+// light or BSDF) goes through the same function. Thread-safety: pure functions.
 #pragma once
 
 #include "reyes/util/math.h"
@@ -10,7 +11,9 @@
 #include <emmintrin.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 namespace tress {
 
@@ -52,6 +55,85 @@ template <typename T>
     const QuadrantAngle q = quadrant_atan2(std::abs(y), std::abs(x));
     const float a = x < 0.0f ? k_pi - q.angle : q.angle;
     return std::copysign(a, y);
+}
+
+/// A sine and cosine pair.
+template <typename T>
+struct SinCosOf {
+    T sin, cos;
+};
+
+/// c_0 x^n + c_1 x^(n-1) + ... + c_n by Horner's rule, ((c_0 x + c_1) x + ...) x + c_n, at
+/// least two coefficients. T is a float type or a GCC vector of one (a scalar coefficient is
+/// broadcast); the same operations, in the same order, as the hand-written chain.
+template <typename T, typename A, typename B>
+[[gnu::always_inline]] inline T horner(T x, A a, B b) {
+    return a * x + b;
+}
+template <typename T, typename A, typename B, typename... C>
+[[gnu::always_inline]] inline T horner(T x, A a, B b, C... rest) {
+    return horner(x, a * x + b, rest...);
+}
+
+namespace detail {
+
+/// sin and cos of |r| <= pi/4 (a little more is fine) in double: Taylor series to r^17 and
+/// r^18 (truncation below 1e-20). T is double or GCC's two-double vector __v2df.
+template <typename T>
+[[gnu::always_inline]] inline SinCosOf<T> sincos_quarter_pi_double(T r) {
+    const T r2 = r * r;
+    const T s = horner(r2, 1.0 / 355687428096000.0, -1.0 / 1307674368000.0, 1.0 / 6227020800.0,
+                       -1.0 / 39916800.0, 1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0);
+    const T c = horner(r2, 1.0 / 6402373705728000.0, -1.0 / 20922789888000.0,
+                       1.0 / 87178291200.0, -1.0 / 479001600.0, 1.0 / 3628800.0,
+                       -1.0 / 40320.0, 1.0 / 720.0, -1.0 / 24.0, 0.5);
+    return {r + r * r2 * s, 1.0 - r2 * c};
+}
+
+/// x = q pi/2 + r with q = round(x 2/pi) (adding and subtracting 1.5 x 2^52 rounds to an integer
+/// without SSE4.1 or libm; q's low bits stay in the low bits of the sum, returned in `shifted`)
+/// and r by Cody and Waite's three-part pi/2 (fdlibm's: each part's product with q is exact for
+/// |q| < 2^20), so r keeps its full precision even where it is tiny (x near a multiple of pi/2).
+template <typename T>
+[[gnu::always_inline]] inline T reduce_half_pi(T x, T& shifted) {
+    constexpr double k_round = 6755399441055744.0;  // 1.5 x 2^52
+    shifted = x * 0.63661977236758134308 + k_round;
+    const T q = shifted - k_round;
+    return ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11) -
+           q * 2.02226624879595063154e-21;
+}
+
+}  // namespace detail
+
+/// sin and cos of a double |x| < 2^20 (pi/2 x 2^19), within 2.5e-16 of the exact values
+/// (tests/util/fast_math_test.cpp); about a third of the cost of libm's sincos, and
+/// sincos_double of two lanes gives the same bits lane by lane.
+inline SinCosOf<double> sincos_double(double x) {
+    double shifted;
+    const double r = detail::reduce_half_pi(x, shifted);
+    const SinCosOf<double> p = detail::sincos_quarter_pi_double(r);
+    // The quadrant q mod 4: swap for odd q, sin negated for q = 2, 3, cos for q = 1, 2.
+    const uint64_t q = std::bit_cast<uint64_t>(shifted);
+    const uint64_t sin_sign = (q & 2u) << 62, cos_sign = ((q + 1u) & 2u) << 62;
+    const bool odd = (q & 1u) != 0;
+    return {std::bit_cast<double>(std::bit_cast<uint64_t>(odd ? p.cos : p.sin) ^ sin_sign),
+            std::bit_cast<double>(std::bit_cast<uint64_t>(odd ? p.sin : p.cos) ^ cos_sign)};
+}
+
+/// sincos_double of two doubles in SSE2 lanes.
+inline SinCosOf<__v2df> sincos_double(__v2df x) {
+    __v2df shifted;
+    const __v2df r = detail::reduce_half_pi(x, shifted);
+    const SinCosOf<__v2df> p = detail::sincos_quarter_pi_double(r);
+    const __m128i q = _mm_castpd_si128(shifted);
+    const __m128i one = _mm_set1_epi64x(1), two = _mm_set1_epi64x(2);
+    const __m128i sin_sign = _mm_slli_epi64(_mm_and_si128(q, two), 62);
+    const __m128i cos_sign = _mm_slli_epi64(_mm_and_si128(_mm_add_epi64(q, one), two), 62);
+    const __m128d odd = _mm_castsi128_pd(
+        _mm_sub_epi64(_mm_setzero_si128(), _mm_and_si128(q, one)));
+    const __m128d s = _mm_or_pd(_mm_and_pd(odd, p.cos), _mm_andnot_pd(odd, p.sin));
+    const __m128d c = _mm_or_pd(_mm_and_pd(odd, p.sin), _mm_andnot_pd(odd, p.cos));
+    return {_mm_xor_pd(s, _mm_castsi128_pd(sin_sign)), _mm_xor_pd(c, _mm_castsi128_pd(cos_sign))};
 }
 
 /// exp(-x) lane by lane, in SSE2, for x >= 0 (negative x are valid down to -88). x = n ln 2 + r

@@ -245,6 +245,24 @@ void area_sample(benchmark::State& state, LightKind kind) {
         benchmark::DoNotOptimize(s);
     }
 }
+// A shading point's 16 samples through sample_n (what the integrator calls); `per_sample`.
+void area_sample_n(benchmark::State& state, LightKind kind) {
+    const auto light = area(kind);
+    LightPoint lp;
+    light->prepare(Vec3f(0.0f), lp);
+    const auto& u = random_u();
+    std::array<LightSample, k_samples_per_point> out;
+    size_t i = 0;
+    for (auto _ : state) {
+        const std::span<const Vec2f> numbers(&u[i], k_samples_per_point);
+        i = (i + k_samples_per_point) & (u.size() - 1);
+        benchmark::DoNotOptimize(light->sample_n(lp, numbers, LightTable::full, out));
+        benchmark::DoNotOptimize(out);
+    }
+    state.counters["per_sample"] = benchmark::Counter(
+        k_samples_per_point, benchmark::Counter::kIsIterationInvariantRate |
+                                 benchmark::Counter::kInvert);
+}
 void area_pdf(benchmark::State& state, LightKind kind) {
     const auto light = area(kind);
     LightPoint lp;
@@ -260,6 +278,7 @@ void area_pdf(benchmark::State& state, LightKind kind) {
 }
 void BM_RectPrepare(benchmark::State& s) { area_prepare(s, LightKind::rect); }
 void BM_RectSample(benchmark::State& s) { area_sample(s, LightKind::rect); }
+void BM_RectSampleN(benchmark::State& s) { area_sample_n(s, LightKind::rect); }
 void BM_RectPdf(benchmark::State& s) { area_pdf(s, LightKind::rect); }
 void BM_DiskPrepare(benchmark::State& s) { area_prepare(s, LightKind::disk); }
 void BM_DiskSample(benchmark::State& s) { area_sample(s, LightKind::disk); }
@@ -269,6 +288,7 @@ void BM_SphereSample(benchmark::State& s) { area_sample(s, LightKind::sphere); }
 void BM_SpherePdf(benchmark::State& s) { area_pdf(s, LightKind::sphere); }
 BENCHMARK(BM_RectPrepare);
 BENCHMARK(BM_RectSample);
+BENCHMARK(BM_RectSampleN);
 BENCHMARK(BM_RectPdf);
 BENCHMARK(BM_DiskPrepare);
 BENCHMARK(BM_DiskSample);

@@ -169,7 +169,8 @@ TEST(AreaLights, SampleAgreesWithPdfAndEval) {
 }
 
 TEST(AreaLights, BatchSamplingEqualsOneByOne) {
-    // Light::sample_n (the default the area lights inherit) against sample() for every u.
+    // sample_n (the rectangle's in two double lanes, the default one by one for the others)
+    // against sample() for every u, bit for bit, for an even and an odd number of samples.
     for (const Case& c : cases()) {
         const auto light = make(c.shape, c.m, c.two_sided);
         for (const Vec3f& p : c.points) {
@@ -179,23 +180,26 @@ TEST(AreaLights, BatchSamplingEqualsOneByOne) {
             test::for_each_stratified(8, 9, [&](Vec2f x) { u.push_back(x); });
             u.push_back(Vec2f(0.0f));
             u.push_back(Vec2f(k_one_minus_epsilon));
-            std::vector<LightSample> batch(u.size());
-            const int drawn = light->sample_n(lp, u, LightTable::full, batch);
-            int expected = 0;
-            for (size_t i = 0; i < u.size(); ++i) {
-                LightSample s;
-                if (light->sample(lp, u[i], LightTable::full, s)) {
-                    ++expected;
-                    EXPECT_EQ(batch[i].wi, s.wi) << c.name;
-                    EXPECT_EQ(batch[i].pdf, s.pdf) << c.name;
-                    EXPECT_EQ(batch[i].Li, s.Li) << c.name;
-                    EXPECT_EQ(batch[i].distance, s.distance) << c.name;
-                } else {
-                    EXPECT_EQ(batch[i].pdf, 0.0f) << c.name;
+            for (const size_t n : {u.size(), u.size() - 1}) {
+                const std::span<const Vec2f> numbers(u.data(), n);
+                std::vector<LightSample> batch(n);
+                const int drawn = light->sample_n(lp, numbers, LightTable::full, batch);
+                int expected = 0;
+                for (size_t i = 0; i < n; ++i) {
+                    LightSample s;
+                    if (light->sample(lp, u[i], LightTable::full, s)) {
+                        ++expected;
+                        EXPECT_EQ(batch[i].wi, s.wi) << c.name;
+                        EXPECT_EQ(batch[i].pdf, s.pdf) << c.name;
+                        EXPECT_EQ(batch[i].Li, s.Li) << c.name;
+                        EXPECT_EQ(batch[i].distance, s.distance) << c.name;
+                    } else {
+                        EXPECT_EQ(batch[i].pdf, 0.0f) << c.name;
+                    }
                 }
+                EXPECT_EQ(drawn, expected) << c.name;
+                EXPECT_GT(drawn, 0) << c.name;
             }
-            EXPECT_EQ(drawn, expected) << c.name;
-            EXPECT_GT(drawn, 0) << c.name;
         }
     }
 }

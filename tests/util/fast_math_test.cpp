@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -90,6 +91,43 @@ TEST(FastAtan2, WithinFourTenthsOfAMicroradianEverywhere) {
     EXPECT_EQ(fast_atan2(0.0f, -1.0f), k_pi);
     EXPECT_EQ(fast_atan2(1.0f, 0.0f), k_pi_over_2);
     EXPECT_EQ(fast_atan2(-1.0f, 0.0f), -k_pi_over_2);
+}
+
+// Against long-double sin and cos, over the range the rectangle light uses (0, 2 pi) and well
+// beyond, densely near multiples of pi/2 (where the reduction's remainder is tiny and a
+// one-part pi/2 would lose its digits) and pi/4 (where it is largest); the two-lane version
+// equal to the scalar one bit for bit.
+TEST(SincosDouble, WithinTwoAndAHalfE16AndLanesEqualTheScalar) {
+    long double worst = 0.0L;
+    int64_t lane_mismatches = 0;
+    auto check = [&](double x, double y) {
+        const SinCosOf<double> a = sincos_double(x), b = sincos_double(y);
+        for (const auto& [v, r] : {std::pair{x, a}, std::pair{y, b}})
+            worst = std::max({worst, std::abs(r.sin - std::sin(static_cast<long double>(v))),
+                              std::abs(r.cos - std::cos(static_cast<long double>(v)))});
+        alignas(16) double s[2], c[2];
+        const SinCosOf<__v2df> l = sincos_double(__v2df{x, y});
+        _mm_store_pd(s, l.sin);
+        _mm_store_pd(c, l.cos);
+        lane_mismatches += std::bit_cast<uint64_t>(s[0]) != std::bit_cast<uint64_t>(a.sin);
+        lane_mismatches += std::bit_cast<uint64_t>(c[0]) != std::bit_cast<uint64_t>(a.cos);
+        lane_mismatches += std::bit_cast<uint64_t>(s[1]) != std::bit_cast<uint64_t>(b.sin);
+        lane_mismatches += std::bit_cast<uint64_t>(c[1]) != std::bit_cast<uint64_t>(b.cos);
+    };
+    Pcg32 rng(11);
+    for (int i = 0; i < 200000; ++i)
+        check(6.283185307179586 * rng.next_double(), 200.0 * (rng.next_double() - 0.5));
+    const double half_pi = 1.5707963267948966;
+    for (int q = -40; q <= 40; ++q)
+        for (const double d : {0.0, 1e-300, 1e-17, -1e-12, 1e-6, 0.25 * half_pi, 0.5 * half_pi,
+                               -0.5 * half_pi, 0.5000001 * half_pi})
+            check(q * half_pi + d, std::nextafter(q * half_pi, 1e300) + d);
+    check(1e6, -1e6);
+    EXPECT_LT(worst, 2.5e-16L);
+    EXPECT_EQ(lane_mismatches, 0);
+    // Exact at 0.
+    EXPECT_EQ(sincos_double(0.0).sin, 0.0);
+    EXPECT_EQ(sincos_double(0.0).cos, 1.0);
 }
 
 }  // namespace

@@ -316,6 +316,7 @@ void ShadeContext::layout_aovs(const LightList& lights) {
         if (a.name == "diffuse") lighting.diffuse = offset;
         if (a.name == "unshadowed") lighting.unshadowed = offset;
         if (a.name == "samples") lighting.samples = offset;
+        // Every light of that name: lights that share a name share their AOV (a light group).
         for (int i = 0; i < lights.size(); ++i)
             if (a.name == "light_" + lights.light(i).name()) lighting.per_light[i] = offset;
         const bool geometric = a.name == "P" || a.name == "N" || a.name == "tangent" ||

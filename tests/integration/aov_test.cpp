@@ -128,6 +128,44 @@ TEST(Aovs, LobesPlusDiffuseAndPerLightSumToBeauty) {
         }
 }
 
+TEST(Aovs, LightsOfOneNameShareTheirAov) {
+    // A per-light AOV is a light group: "light_key" holds every light named key (here the
+    // handle given twice, and a LightSource's number handle 1 beside a string handle "1", which
+    // are two lights), so the per-light AOVs still sum to the beauty; with distinct names each
+    // light has its own.
+    const std::string second =
+        "AttributeBegin\nTranslate 1.5 1.0 2.5\nRotate -45 0 1 0\nRotate 30 1 0 0\n"
+        "Light \"PxrRectLight\" \"key\" \"float intensity\" [4] \"int twoSided\" [1] "
+        "\"int camera\" [0]\nAttributeEnd\n"
+        "LightSource \"pointlight\" 1 \"float intensity\" [20] \"point from\" [0 2.5 3]\n"
+        "AttributeBegin\nTranslate 0 -2.5 3\nRotate -90 1 0 0\nLight \"PxrRectLight\" \"1\" "
+        "\"float intensity\" [3] \"int twoSided\" [1] \"int camera\" [0]\nAttributeEnd\n";
+    const std::string rib = hair_scene(rect_light(6.0f, 1.5f) + second, 32, 24, 4);
+    SceneOverrides o;
+    o.aovs = {"light_key", "light_1"};
+    const Image img = render_rib(rib, 1, o);
+    for (int c = 0; c < 3; ++c) {
+        const char* rgb = "RGB";
+        const int key = channel(img, fmt::format("light_key.{}", rgb[c]));
+        const int one = channel(img, fmt::format("light_1.{}", rgb[c]));
+        double beauty = 0.0, lights = 0.0;
+        for (int y = 0; y < img.height; ++y)
+            for (int x = 0; x < img.width; ++x) {
+                beauty += img.at(x, y, c);
+                lights += img.at(x, y, key) + img.at(x, y, one);
+            }
+        EXPECT_GT(beauty, 1.0);
+        EXPECT_NEAR(lights, beauty, 1e-5 * beauty) << rgb[c];
+    }
+    // Renamed apart, the first "key" alone is less than the pair.
+    std::string apart = rib;
+    const std::string first_key = "\"PxrRectLight\" \"key\"";
+    apart.replace(apart.find(first_key), first_key.size(), "\"PxrRectLight\" \"fill\"");
+    const Image img2 = render_rib(apart, 1, o);
+    EXPECT_LT(channel_sum(img2, channel(img2, "light_key.R")),
+              0.99 * channel_sum(img, channel(img, "light_key.R")));
+}
+
 TEST(Determinism, OneAndTwoThreadsGiveBitwiseIdenticalLitImages) {
     const std::string rib = hair_scene(studio_dome() + rect_light(6.0f, 1.5f), 48, 40, 4);
     for (const char* s : {"mis", "uniform"}) {

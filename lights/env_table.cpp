@@ -46,8 +46,11 @@ struct EnvTableBuilder {
         table.m_height = height;
         table.m_blocks = (width + EnvTable::k_block - 1) / EnvTable::k_block;
         table.m_padded_width = table.m_blocks * EnvTable::k_block;
-        // About 16 blocks per guide entry: a row's guide is one cache line at 4096 texels.
-        const int bits = std::min(std::max(ceil_log2(table.m_blocks) - 4, 0), 24);
+        // At least as many guide entries as blocks: a sample's bracket then holds about two
+        // block starts on average, where 16 blocks per entry meant ~17 (the expected bracket is
+        // 1 + blocks / entries), whatever the row's distribution. A sample still reads one
+        // cache line of the guide; the guides take as much memory as the block starts.
+        const int bits = std::min(ceil_log2(table.m_blocks), 24);
         table.m_guide_size = 1 << bits;
         table.m_guide_shift = 32 - bits;
         const size_t h = static_cast<size_t>(height);

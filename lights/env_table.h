@@ -5,9 +5,9 @@
 // of QMC samples. The row CDFs are 32-bit fixed point (the probability reported for a texel is
 // exactly the measure of the u that select it, and every texel of positive weight keeps at least
 // one unit of 2^-32) laid out for few cache misses per sample: a row is cut into blocks of 16
-// texels whose 16 CDF entries fill one 64-byte line; a small per-row guide table (Chen and Asau
-// 1974) brackets the block starts, then the texel is found inside its line by counting entries <=
-// t. sample() is locate() (row and block, from the small arrays) then finish() (the texel, from the
+// texels whose 16 CDF entries fill one 64-byte line; a per-row guide table (Chen and Asau 1974)
+// with at least one entry per block brackets the block starts (about two per sample), then the
+// texel is found inside its line by counting entries <= t. sample() is locate() (row and block, from the small arrays) then finish() (the texel, from the
 // block's line), so that a caller can prefetch the line, and the radiance of the block's texels, in
 // between. The density stays exactly per texel. Both tables (full, and MIS-compensated: max(L -
 // mean, 0), Karlik et al. 2019 eq. 12 with the mean as offset) are built with one read of the map
@@ -50,7 +50,7 @@ public:
 
     /// Where a u falls before its texel is known: the row, the block of k_block texels and the
     /// fixed-point position in the row's CDF, found from the small arrays only (the marginal,
-    /// the per-row guides and the block starts: 2.2 MB at 4096 x 2048, cache resident).
+    /// the per-row guides and the block starts: 4.1 MB at 4096 x 2048).
     struct Locus {
         int row = 0, block = 0;
         uint32_t t = 0;       ///< position in the row's CDF, in units, truncated

@@ -332,7 +332,8 @@ TEST(ShadowRoulette, JobsOfSeveralBatchesGiveEachBatchItsOwnColoursAndAovs) {
     auto same = [](const Expected& want, const Expected& got) {
         return want.Ci.size() == got.Ci.size() && want.aov.size() == got.aov.size() &&
                std::memcmp(want.Ci.data(), got.Ci.data(), want.Ci.size() * sizeof(Color3f)) == 0 &&
-               std::memcmp(want.aov.data(), got.aov.data(), want.aov.size() * sizeof(float)) == 0;
+               (want.aov.empty() ||  // (memcmp of an empty vector's null data is undefined)
+                std::memcmp(want.aov.data(), got.aov.data(), want.aov.size() * sizeof(float)) == 0);
     };
     EXPECT_TRUE(same(a, ja));
     EXPECT_TRUE(same(b, jb));

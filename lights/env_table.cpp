@@ -144,8 +144,8 @@ EnvTable::Locus EnvTable::locate(Vec2f u) const {
     const size_t row = static_cast<size_t>(l.row);
     l.pos = std::clamp(static_cast<double>(u.y), 0.0, 1.0) * k_units;
     l.t = static_cast<uint32_t>(std::min(l.pos, k_units - 1.0));
-    // The guide brackets the block (about 16 block starts, in one or two lines); count the
-    // starts <= t in the bracket rather than bisect it (no mispredicted branches).
+    // The guide brackets the block (about two block starts on average); count the starts <= t
+    // in the bracket rather than bisect it (no mispredicted branches).
     const uint32_t* starts = &m_block_start[row * m_blocks];
     const uint32_t* guide = &m_guide[row * m_guide_size];
     const uint32_t g = m_guide_shift >= 32 ? 0u : l.t >> m_guide_shift;

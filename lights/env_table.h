@@ -7,14 +7,14 @@
 // one unit of 2^-32) laid out for few cache misses per sample: a row is cut into blocks of 16
 // texels whose 16 CDF entries fill one 64-byte line; a per-row guide table (Chen and Asau 1974)
 // with at least one entry per block brackets the block starts (about two per sample), then the
-// texel is found inside its line by counting entries <= t. sample() is locate() (row and block, from the small arrays) then finish() (the texel, from the
-// block's line), so that a caller can prefetch the line, and the radiance of the block's texels, in
-// between. The density stays exactly per texel. Both tables (full, and MIS-compensated: max(L -
-// mean, 0), Karlik et al. 2019 eq. 12 with the mean as offset) are built with one read of the map
-// (which also applies the emission scale and rejects bad texels), rows in parallel, in huge-page
-// memory (lights/large_array.h), with no per-texel transcendental (a row's conditional does not
-// depend on its solid angle). See docs/lights.md for the choice of method. Thread-safety: immutable
-// after construction.
+// texel is found inside its line by counting entries <= t. sample() is locate() (row and block,
+// from the small arrays) then finish() (the texel, from the block's line), so that a caller can
+// prefetch the line, and the radiance of the block's texels, in between. The density stays exactly
+// per texel. Both tables (full, and MIS-compensated: max(L - mean, 0), Karlik et al. 2019 eq. 12
+// with the mean as offset) are built with one read of the map (which also applies the emission
+// scale and rejects bad texels), rows in parallel, in huge-page memory (lights/large_array.h), with
+// no per-texel transcendental (a row's conditional does not depend on its solid angle). See
+// docs/lights.md for the choice of method. Thread-safety: immutable after construction.
 #pragma once
 
 #include "lights/large_array.h"

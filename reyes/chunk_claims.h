@@ -45,6 +45,9 @@ public:
     /// never return).
     void claim(std::span<const int> wanted, std::vector<int>& claimed, std::vector<int>& busy) {
         const size_t first = claimed.size();
+        // Room first: nothing may throw between a compare-exchange and recording its claim.
+        claimed.reserve(first + wanted.size());
+        busy.reserve(busy.size() + wanted.size());
         for (int c : wanted) {
             uint8_t expected = k_unlit;
             if (m_state[c].compare_exchange_strong(expected, k_lighting, std::memory_order_acquire))

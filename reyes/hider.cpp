@@ -431,7 +431,7 @@ void BucketHider::light_visible(const ChunkLighter& lighter) {
     m_requests.clear();
     for (size_t i = 0; i < need.size();) {
         const size_t first = i;
-        for (const ShadedGrid* g = need[i].first; i < need.size() && need[i].first == g;) ++i;
+        while (i < need.size() && need[i].first == need[first].first) ++i;
         m_requests.push_back({need[first].first,
                               std::span<const int>(m_chunks.data() + first, i - first)});
     }

@@ -225,23 +225,23 @@ void light_chunks(std::span<const GridChunks> grids) {
     thread_local std::vector<GridLighting> parts;
     thread_local std::vector<GridLighting*> group;
     size_t used = 0;
-    for (const GridChunks& gc : grids) {
-        if (!gc.grid || !gc.grid->deferred) continue;
-        if (parts.size() == used) parts.emplace_back();
-        GridLighting& p = parts[used++];
-        p.grid = gc.grid;
-        p.claimed.clear();
-        p.busy.clear();
-        gc.grid->deferred->claims->claim(gc.chunks, p.claimed, p.busy);
-    }
-    const std::span<GridLighting> all(parts.data(), used);
     try {
+        // Room for every grid first, so that the claiming itself cannot throw half-way.
+        if (parts.size() < grids.size()) parts.resize(grids.size());
+        for (const GridChunks& gc : grids) {
+            if (!gc.grid || !gc.grid->deferred) continue;
+            GridLighting& p = parts[used++];
+            p.grid = gc.grid;
+            p.claimed.clear();
+            p.busy.clear();
+            gc.grid->deferred->claims->claim(gc.chunks, p.claimed, p.busy);
+        }
         for (size_t begin = 0; begin < used;) {
             group.clear();
             const ShadeContext* ctx = nullptr;
             size_t end = begin;
             for (; end < used; ++end) {
-                GridLighting& p = all[end];
+                GridLighting& p = parts[end];
                 if (p.claimed.empty()) continue;
                 if (ctx && p.grid->deferred->ctx != ctx) break;
                 ctx = p.grid->deferred->ctx;
@@ -258,11 +258,12 @@ void light_chunks(std::span<const GridChunks> grids) {
             begin = end;
         }
     } catch (...) {
-        for (GridLighting& p : all)
-            if (!p.claimed.empty()) p.grid->deferred->claims->publish(p.claimed, false);
+        for (size_t i = 0; i < used; ++i)
+            if (!parts[i].claimed.empty())
+                parts[i].grid->deferred->claims->publish(parts[i].claimed, false);
         throw;
     }
-    for (const GridLighting& p : all) p.grid->deferred->claims->wait(p.busy);
+    for (size_t i = 0; i < used; ++i) parts[i].grid->deferred->claims->wait(parts[i].busy);
 }
 
 void light_chunks(const ShadedGrid& g, std::span<const int> chunks) {

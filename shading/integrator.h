@@ -14,10 +14,11 @@
 // technique. Shadow rays that would carry nothing are never cast. Lights do not occlude each other.
 // The shadow rays of a call (a grid, or with shade_jobs the grids a bucket needs) are traced
 // together, in vertex order, after every vertex has been sampled (docs/occlusion.md has the
-// measurements against one call per vertex, one per grid and one rtcOccluded1 per ray). Optionally (IntegratorSettings::shadow_roulette), a vertex's
-// samples whose unshadowed contribution is small beside its mean play Russian roulette for their
-// shadow ray (shading/shadow_roulette.h): unbiased, the survivors weighted by 1 / p in the beauty
-// and the lobe and per-light AOVs alike, the unshadowed AOV untouched.
+// measurements against one call per vertex, one per grid and one rtcOccluded1 per ray). Optionally
+// (IntegratorSettings::shadow_roulette), a vertex's samples whose unshadowed contribution is small
+// beside its mean play Russian roulette for their shadow ray (shading/shadow_roulette.h): unbiased,
+// the survivors weighted by 1 / p in the beauty and the lobe and per-light AOVs alike, the
+// unshadowed AOV untouched.
 //
 // Statistics: besides counts and times, two maxima over every sample the estimator keeps (before
 // shadowing, MIS weight included):
@@ -28,8 +29,9 @@
 // For a perfect BSDF sampler the weight is the albedo; large values flag fireflies.
 // A grid may also be shaded in pieces (shade_range, or several at once with one ray stream:
 // shade_ranges; several grids' pieces: shade_jobs) with the splits its pilot chose on the whole
-// grid, so deferred shading lights only the vertices the image needs, with shade()'s result. The mis pilot is shared by the grids
-// of one cell and lives in integrator_pilot.cpp (shading/mis.h "Shared pilot").
+// grid, so deferred shading lights only the vertices the image needs, with shade()'s result. The
+// mis pilot is shared by the grids of one cell and lives in integrator_pilot.cpp (shading/mis.h
+// "Shared pilot").
 // Thread-safety: an Integrator is immutable apart from its once-computed shared pilots; shade()
 // may run concurrently on different batches.
 #pragma once

@@ -105,9 +105,9 @@ template <typename T>
 
 }  // namespace detail
 
-/// sin and cos of a double |x| < 2^20 (pi/2 x 2^19), within 2.5e-16 of the exact values
-/// (tests/util/fast_math_test.cpp); about a third of the cost of libm's sincos, and
-/// sincos_double of two lanes gives the same bits lane by lane.
+/// sin and cos of a double |x| < 2^20 (then |q| < 2^20, for which the reduction's products are
+/// exact), within 2.5e-16 of the exact values (1.5e-16 the largest error the test finds,
+/// tests/util/fast_math_test.cpp); sincos_double of two lanes gives the same bits lane by lane.
 inline SinCosOf<double> sincos_double(double x) {
     double shifted;
     const double r = detail::reduce_half_pi(x, shifted);

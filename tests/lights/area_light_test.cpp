@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstring>
 #include <vector>
 
 namespace tress {
@@ -169,8 +170,9 @@ TEST(AreaLights, SampleAgreesWithPdfAndEval) {
 }
 
 TEST(AreaLights, BatchSamplingEqualsOneByOne) {
-    // sample_n (the rectangle's in two double lanes, the default one by one for the others)
-    // against sample() for every u, bit for bit, for an even and an odd number of samples.
+    // sample_n (the rectangle's four at a time in double lanes, the default one by one for the
+    // others) against sample() for every u, bit for bit, for counts leaving 0 to 3 samples after
+    // the last four.
     for (const Case& c : cases()) {
         const auto light = make(c.shape, c.m, c.two_sided);
         for (const Vec3f& p : c.points) {
@@ -180,7 +182,7 @@ TEST(AreaLights, BatchSamplingEqualsOneByOne) {
             test::for_each_stratified(8, 9, [&](Vec2f x) { u.push_back(x); });
             u.push_back(Vec2f(0.0f));
             u.push_back(Vec2f(k_one_minus_epsilon));
-            for (const size_t n : {u.size(), u.size() - 1}) {
+            for (size_t n = u.size() - 3; n <= u.size(); ++n) {
                 const std::span<const Vec2f> numbers(u.data(), n);
                 std::vector<LightSample> batch(n);
                 const int drawn = light->sample_n(lp, numbers, LightTable::full, batch);
@@ -189,10 +191,8 @@ TEST(AreaLights, BatchSamplingEqualsOneByOne) {
                     LightSample s;
                     if (light->sample(lp, u[i], LightTable::full, s)) {
                         ++expected;
-                        EXPECT_EQ(batch[i].wi, s.wi) << c.name;
-                        EXPECT_EQ(batch[i].pdf, s.pdf) << c.name;
-                        EXPECT_EQ(batch[i].Li, s.Li) << c.name;
-                        EXPECT_EQ(batch[i].distance, s.distance) << c.name;
+                        // Bits (== would take -0 for +0).
+                        EXPECT_EQ(std::memcmp(&batch[i], &s, sizeof(LightSample)), 0) << c.name;
                     } else {
                         EXPECT_EQ(batch[i].pdf, 0.0f) << c.name;
                     }

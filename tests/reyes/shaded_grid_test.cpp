@@ -5,7 +5,10 @@
 // per vertex; lit grids keep one per shading point (the deferred lighting writes them: a ribbon
 // lit along its centre line one per row, deferred or not); emitters and unlit grids share
 // theirs. The hider reads every layout with the same arithmetic
-// (tests/reyes/hider_reference_test.cpp checks the values bit for bit).
+// (tests/reyes/hider_reference_test.cpp checks the values bit for bit). Lighting several grids
+// at once that throws fails the chunks it claimed of every one of them.
+#include "lights/light_list.h"
+#include "reyes/chunk_claims.h"
 #include "reyes/grid_pool.h"
 #include "reyes/scene.h"
 #include "reyes/scene_builder.h"
@@ -14,7 +17,12 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <future>
+#include <stdexcept>
 
 namespace tress::test {
 namespace {
@@ -173,6 +181,57 @@ TEST(ShadedGrid, EmittersAndUnlitGridsShareTheirColourLitGridsKeepOnePerVertex) 
     EXPECT_FALSE(dark.deferred);
     EXPECT_TRUE(dark.Ci.empty());
     EXPECT_TRUE(same_bits(dark.Ci_shared, Color3f(0.0f)));
+}
+
+/// A light whose per-point set-up throws, as an allocation that fails while lighting would.
+struct ThrowingLight final : Light {
+    LightKind kind() const override { return LightKind::rect; }
+    bool prepare(const Vec3f&, LightPoint&) const override {
+        throw std::runtime_error("lighting failed");
+    }
+    bool sample(const LightPoint&, Vec2f, LightTable, LightSample&) const override { return false; }
+    float pdf(const LightPoint&, const Vec3f&, LightTable) const override { return 0.0f; }
+    bool eval(const LightPoint&, const Vec3f&, LightTable, LightHit&) const override {
+        return false;
+    }
+    float power() const override { return 1.0f; }
+    float importance(const Vec3f&) const override { return 1.0f; }
+};
+
+TEST(ShadedGrid, LightingSeveralGridsThatThrowsFailsTheChunksOfEveryGrid) {
+    // light_chunks() of two grids whose lighting throws: the exception propagates and every
+    // chunk it claimed, of both grids, is failed, so a later caller that needs one throws
+    // ChunkLightingFailed instead of waiting for ever (a chunk left "lighting" would hang it).
+    Fixture f;
+    std::vector<std::unique_ptr<Light>> ls;
+    ls.push_back(std::make_unique<ThrowingLight>());
+    const LightList throwing_lights(std::move(ls));
+    const Integrator throwing(throwing_lights, nullptr, IntegratorSettings{});
+    f.ctx.integrator = &throwing;
+    ShadedGrid a, b;
+    shade_grid(Fixture::ribbon(f.lit, k_rows, Color3f(0.3f), Color3f(1.0f)), f.ctx, a);
+    shade_grid(Fixture::ribbon(f.lit, k_rows, Color3f(0.5f), Color3f(1.0f)), f.ctx, b);
+    ASSERT_TRUE(a.deferred && b.deferred);
+    ASSERT_GT(lighting_chunk_count(a), 0);
+    const std::vector<int> chunks_a = {0}, chunks_b = {lighting_chunk_count(b) - 1};
+    const std::vector<GridChunks> both = {{&a, chunks_a}, {&b, chunks_b}};
+    EXPECT_THROW(light_chunks(both), std::runtime_error);
+    for (const ShadedGrid* g : {&a, &b}) {
+        const std::vector<int>& wanted = g == &a ? chunks_a : chunks_b;
+        auto later = std::async(std::launch::async, [&] {
+            try {
+                light_chunks(*g, wanted);
+            } catch (const ChunkLightingFailed&) {
+                return true;
+            }
+            return false;
+        });
+        if (later.wait_for(std::chrono::seconds(20)) != std::future_status::ready) {
+            std::fprintf(stderr, "a chunk of a failed lighting call was left claimed\n");
+            std::abort();
+        }
+        EXPECT_TRUE(later.get());
+    }
 }
 
 TEST(ShadedGrid, ARecycledGridStoresASharedColourAsAFreshOne) {

@@ -276,20 +276,25 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b,
 }
 
 void Integrator::roulette(uint64_t id, size_t first, Work& w) const {
+    // Each shadowed sample's luminance (kept in sample_p until its probability replaces it).
+    w.sample_p.resize(w.pending.size() - first);
     double sum = 0.0;
     int count = 0;
     for (size_t i = first; i < w.pending.size(); ++i)
-        if (w.pending[i].shadowed) sum += double(luminance(w.pending[i].c)), ++count;
+        if (w.pending[i].shadowed) {
+            const double y = double(luminance(w.pending[i].c));
+            w.sample_p[i - first] = y;
+            sum += y, ++count;
+        }
     const double t = roulette_threshold(double(m_settings.shadow_roulette), sum, count);
     if (!(t > 0.0)) return;
     // The samples below the threshold, chained by their rays' directions, ties by pending
     // index; one systematic selection decides them all.
     w.chain.clear();
-    w.sample_p.resize(w.pending.size() - first);
     for (size_t i = first; i < w.pending.size(); ++i) {
         const Pending& pd = w.pending[i];
         if (!pd.shadowed) continue;
-        const double p = roulette_probability(double(luminance(pd.c)), t);
+        const double p = roulette_probability(w.sample_p[i - first], t);
         w.sample_p[i - first] = p;
         if (p < 1.0) w.chain.push_back(uint64_t(roulette_order_key(pd.wi)) << 32 | uint32_t(i));
     }

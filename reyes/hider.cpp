@@ -6,6 +6,7 @@
 #include <emmintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cstdint>
 
@@ -402,19 +403,23 @@ void BucketHider::sample(const ShadedGrid& g, uint64_t order) {
 void BucketHider::light_visible(const ChunkLighter& lighter) {
     // Nothing to light (and no hit to look at) unless a deferred grid was sampled.
     if (!m_any_deferred) return;
-    // (grid, chunk) pairs, deduplicated against the last few added (neighbouring samples share
-    // them), then sorted: the order chunks are lit in does not change their colours.
+    // (grid, chunk) pairs, filtered through a small direct-mapped table of pairs already added
+    // (a hair crosses the bucket's rows, so its pairs come back a row of samples later; the
+    // table drops most repeats: 441 k → 206 k pairs on the dome stage scene, 169 k distinct),
+    // then sorted and made unique: the order chunks are lit in does not change their colours.
     std::vector<std::pair<const ShadedGrid*, int>>& need = m_need;
     need.clear();
-    std::pair<const ShadedGrid*, int> recent[4] = {};
-    int next = 0;
+    using GridChunk = std::pair<const ShadedGrid*, int>;
+    std::array<GridChunk, 256> seen{};  // {null, 0}: empty (a wanted pair has a grid)
     auto want = [&](const Hit& h) {
         if (!h.grid || !h.grid->deferred) return;
         for (int k = 0; k < 3; ++k) {
-            const std::pair<const ShadedGrid*, int> p(h.grid, h.grid->chunk_of(h.v[k]));
-            if (p == recent[0] || p == recent[1] || p == recent[2] || p == recent[3]) continue;
-            recent[next] = p;
-            next = (next + 1) % 4;
+            const GridChunk p(h.grid, h.grid->chunk_of(h.v[k]));
+            const uint64_t key = mix64(reinterpret_cast<uintptr_t>(p.first) ^
+                                       (uint64_t(uint32_t(p.second)) << 48));
+            GridChunk& slot = seen[key >> 56];
+            if (p == slot) continue;
+            slot = p;
             need.push_back(p);
         }
     };

@@ -169,7 +169,6 @@ struct GridLighting {
     ShadingBatch batch;
     std::vector<Integrator::Range> ranges;
     size_t first = 0;  // its first shading point in the call's Ci and aov
-    int points = 0;
 };
 
 /// Lights the claimed chunks of parts (all of one ShadeContext) in one Integrator::shade_jobs()
@@ -186,9 +185,8 @@ void light_claimed(std::span<GridLighting* const> parts) {
         // The mis splits, chosen once on the whole grid by whichever thread gets there first.
         std::call_once(d.pilot_once,
                        [&] { ctx.integrator->choose_splits(d.material, p->batch, d.splits); });
-        p->points = d.ranges_of(p->claimed, p->ranges);
         p->first = points;
-        points += size_t(p->points);
+        points += size_t(d.ranges_of(p->claimed, p->ranges));
     }
     // The integrator's AOVs go to a scratch record; only its slots are copied, so the geometric
     // AOVs written at dicing stay.

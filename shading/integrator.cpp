@@ -93,7 +93,6 @@ struct Integrator::Work {
     std::vector<double> sample_p;
     std::vector<double> chain_p;
     std::vector<uint8_t> traced;
-    bool want_lobes = false;  // the vertices being sampled keep their lobes
     int64_t zero = 0, miss = 0, unreachable = 0, nonfinite = 0, black = 0, dropped = 0;
     double max_weight = 0.0, max_contribution = 0.0;
 
@@ -102,7 +101,6 @@ struct Integrator::Work {
         lobes.clear();
         rays.clear();
         vertices.assign(size_t(count), VertexRange{});
-        want_lobes = false;
         zero = miss = unreachable = nonfinite = black = dropped = 0;
         max_weight = max_contribution = 0.0;
     }
@@ -177,7 +175,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b,
                                                       mis_weight / pdf);
             w.max_contribution = std::max(w.max_contribution, double(luminance(c)));
             w.pending.push_back({c, j, shadowed, 1.0f, wi, distance});
-            if (w.want_lobes) {
+            if (range.lobes) {
                 std::array<Color3f, k_hair_lobe_count>& lobes = w.lobes.emplace_back();
                 for (int k = 0; k < k_hair_lobe_count; ++k) lobes[k] = e.lobes[k] * L * s;
             }
@@ -250,7 +248,7 @@ void Integrator::sample_vertex(const Bsdf& bsdf, const ShadingBatch& b,
                 }
                 // The sample's own f is the eval's (bsdf.h); eval again only for the lobe split.
                 const Evaluated e =
-                    uniform || w.want_lobes ? evaluate(bsdf, bs.wi) : from_sample(bs);
+                    uniform || range.lobes ? evaluate(bsdf, bs.wi) : from_sample(bs);
                 if (is_black(e.f) || !(e.cos_term > 0.0f)) {
                     ++w.zero;
                     continue;
@@ -382,12 +380,12 @@ void Integrator::shade_prepared(std::span<const Job> jobs, const AovLayout& layo
     int k = 0;
     for (const Job& job : jobs) {
         const ShadingBatch& b = *job.batch;
-        w.want_lobes = wants_lobes(layout, job);
+        const bool lobes = wants_lobes(layout, job);
         for (const Range& r : job.ranges)
             for (int v = r.begin; v < r.end; ++v, ++k) {
                 VertexRange& range = w.vertices[k];
                 range.first = static_cast<uint32_t>(w.pending.size());
-                range.lobes = w.want_lobes;
+                range.lobes = lobes;
                 const size_t first_ray = w.rays.size();
                 range.black = !with_bsdf(*job.material, b, v, [&](const auto& bsdf) {
                     sample_vertex(bsdf, b, job.splits, v, k, w);

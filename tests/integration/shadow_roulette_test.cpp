@@ -34,6 +34,13 @@ int64_t counter(const std::string& name) {
 constexpr const char* k_rays = "integrator/shadow rays cast";
 constexpr const char* k_skipped = "integrator/shadow rays skipped: russian roulette";
 
+IntegratorSettings roulette_settings(uint64_t seed, float roulette = 1.0f) {
+    IntegratorSettings s;
+    s.seed = seed;
+    s.shadow_roulette = roulette;
+    return s;
+}
+
 /// Two rect lights above the plane y = 0 and a comb of opaque strands between (y = 1.2) that
 /// shadows part of every light's solid angle; N hair vertices on the plane.
 struct Bench {
@@ -102,10 +109,7 @@ struct Bench {
         int64_t rays = 0, skipped = 0;
     };
     Result shade(uint64_t seed, float roulette) const {
-        IntegratorSettings s;
-        s.seed = seed;
-        s.shadow_roulette = roulette;
-        const Integrator integrator(lights, occlusion.get(), s);
+        const Integrator integrator(lights, occlusion.get(), roulette_settings(seed, roulette));
         const ShadingBatch b = batch();
         Result r;
         r.Ci.assign(size_t(b.count), Color3f(0.0f));
@@ -252,9 +256,7 @@ TEST(ShadowRoulette, AovsSumToTheBeauty) {
 TEST(ShadowRoulette, RangesAndBatchingGiveTheSameColours) {
     // shade_ranges over pieces and per-vertex ray batching write shade()'s colours bit for bit.
     const Bench bench(64);
-    IntegratorSettings s;
-    s.seed = 5;
-    s.shadow_roulette = 1.0f;
+    const IntegratorSettings s = roulette_settings(5);
     const Integrator integrator(bench.lights, bench.occlusion.get(), s);
     const ShadingBatch b = bench.batch();
     std::vector<Color3f> whole(64), pieces(64);
@@ -281,10 +283,7 @@ TEST(ShadowRoulette, JobsOfSeveralBatchesGiveEachBatchItsOwnColoursAndAovs) {
     // record, in one call with one ray stream, write what shade_ranges() writes for each job
     // alone, bit for bit: colours and every AOV (lobes, unshadowed, per light, diffuse, samples).
     const Bench bench(64);
-    IntegratorSettings s;
-    s.seed = 9;
-    s.shadow_roulette = 1.0f;
-    const Integrator integrator(bench.lights, bench.occlusion.get(), s);
+    const Integrator integrator(bench.lights, bench.occlusion.get(), roulette_settings(9));
     AovLayout layout = bench.layout;
     layout.diffuse = 21;
     layout.samples = 24;
